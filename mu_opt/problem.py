@@ -18,7 +18,7 @@ from .blocks import BlockStructure, as_block_structure
 from .exceptions import StructureError
 from .systems import as_statespace, partition_plant
 
-__all__ = ["Problem", "register_problem", "get_problem", "list_problems"]
+__all__ = ["Problem", "register_problem", "register_problem_family", "get_problem", "list_problems"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,7 @@ class Problem:
 
 
 _REGISTRY: dict[str, Callable[[], Problem]] = {}
+_FAMILIES: dict[str, Callable[[str], Problem]] = {}
 _ENTRY_POINTS_LOADED = False
 
 
@@ -95,6 +96,13 @@ def register_problem(name: str, factory: Callable[[], Problem]) -> None:
     if not callable(factory):
         raise TypeError(f"factory for problem {name!r} must be callable")
     _REGISTRY[name] = factory
+
+
+def register_problem_family(prefix: str, resolver: Callable[[str], Problem]) -> None:
+    """Register ``resolver(member)`` for the names ``"prefix:member"`` (built by ``get_problem``, not listed)."""
+    if not callable(resolver):
+        raise TypeError(f"resolver for problem family {prefix!r} must be callable")
+    _FAMILIES[prefix] = resolver
 
 
 def _load_entry_points() -> None:
@@ -115,14 +123,20 @@ def list_problems() -> list[str]:
 
 
 def get_problem(name: str) -> Problem:
-    """Build the registered problem ``name``.
+    """Build the registered problem ``name``, or ``"prefix:member"`` through a registered problem family.
 
     Raises
     ------
     KeyError
-        If no problem of that name is registered (the message lists the known names).
+        If no problem of that name is registered (the message lists the known names and families); a family's
+        resolver raises its own ``KeyError`` for an unknown member.
     """
     _load_entry_points()
+    prefix, colon, member = name.partition(":")
+    if name not in _REGISTRY and colon and prefix in _FAMILIES:
+        return _FAMILIES[prefix](member)
     if name not in _REGISTRY:
-        raise KeyError(f"unknown problem {name!r}; registered problems: {', '.join(sorted(_REGISTRY)) or 'none'}")
+        families = "".join(f", {family}:NAME" for family in sorted(_FAMILIES))
+        raise KeyError(f"unknown problem {name!r}; registered problems: {', '.join(sorted(_REGISTRY)) or 'none'}"
+                       f"{families}")
     return _REGISTRY[name]()
