@@ -100,9 +100,26 @@ def _series(a, b):
     return _interconnect([a, b], E, L, F)
 
 
-def hstack(parts) -> UncertainSystem:
-    """[X1, X2, …]: inputs stacked, outputs summed."""
-    parts = [_coerce(p, None) for p in parts]
+def _stack_parts(parts, op) -> list:
+    """The parts of a stacking call: separate arguments, or one list/tuple of them (both accepted)."""
+    if len(parts) == 1 and isinstance(parts[0], (list, tuple)):
+        parts = parts[0]
+    if not parts:
+        raise DimensionError(f"{op} needs at least one part, found none")
+    coerced = [_coerce(p, None) for p in parts]
+    for p, q in zip(parts, coerced):
+        if q is NotImplemented:
+            raise ModelError(f"{op} cannot use a {type(p).__name__} as a part")
+    return coerced
+
+
+def hstack(*parts) -> UncertainSystem:
+    """[X1, X2, …]: inputs stacked, outputs summed.
+
+    ``hstack(X1, X2)`` and ``hstack([X1, X2])`` are the same; parts are uncertain models, elements, numbers,
+    arrays or python-control systems with equal output counts.
+    """
+    parts = _stack_parts(parts, "hstack")
     p = parts[0].n_outputs
     if any(q.n_outputs != p for q in parts):
         raise DimensionError(f"hstack needs equal output counts, found {[q.n_outputs for q in parts]}")
@@ -112,9 +129,12 @@ def hstack(parts) -> UncertainSystem:
     return _interconnect(parts, np.eye(m), None, np.hstack([np.eye(p)] * len(parts)))
 
 
-def vstack(parts) -> UncertainSystem:
-    """[X1; X2; …]: outputs stacked, one shared input."""
-    parts = [_coerce(p, None) for p in parts]
+def vstack(*parts) -> UncertainSystem:
+    """[X1; X2; …]: outputs stacked, one shared input.
+
+    ``vstack(X1, X2)`` and ``vstack([X1, X2])`` are the same; parts need equal input counts.
+    """
+    parts = _stack_parts(parts, "vstack")
     m = parts[0].n_inputs
     if any(q.n_inputs != m for q in parts):
         raise DimensionError(f"vstack needs equal input counts, found {[q.n_inputs for q in parts]}")
@@ -124,9 +144,9 @@ def vstack(parts) -> UncertainSystem:
     return _interconnect(parts, np.vstack([np.eye(m)] * len(parts)), None, np.eye(p))
 
 
-def block_diag(parts) -> UncertainSystem:
-    """diag(X1, X2, …)."""
-    parts = [_coerce(p, None) for p in parts]
+def block_diag(*parts) -> UncertainSystem:
+    """diag(X1, X2, …); ``block_diag(X1, X2)`` and ``block_diag([X1, X2])`` are the same."""
+    parts = _stack_parts(parts, "block_diag")
     m = sum(q.n_inputs for q in parts)
     p = sum(q.n_outputs for q in parts)
     return _interconnect(parts, np.eye(m), None, np.eye(p))

@@ -19,6 +19,7 @@ References
 
 from __future__ import annotations
 
+import copy
 import functools
 import operator
 from collections.abc import Mapping, Sequence
@@ -152,6 +153,52 @@ class UncertainSystem:
         reps = ", ".join(f"{n}×{k}" for n, k in self.repetitions.items()) or "none"
         return (f"{type(self).__name__}({self.n_outputs}×{self.n_inputs}, {self.n_states} states, "
                 f"elements: {reps})")
+
+    # signal names (for connect) ------------------------------------------------------------------------
+    name = None
+    _input_labels = None
+    _output_labels = None
+
+    @property
+    def input_labels(self) -> list:
+        """Names of the inputs u (python-control's default ``u[i]`` unless set with ``named``)."""
+        return list(self._input_labels or _signal_labels(None, self.n_inputs, "u"))
+
+    @property
+    def output_labels(self) -> list:
+        """Names of the outputs y (python-control's default ``y[i]`` unless set with ``named``)."""
+        return list(self._output_labels or _signal_labels(None, self.n_outputs, "y"))
+
+    def named(self, inputs=None, outputs=None, name: str | None = None) -> UncertainSystem:
+        """This model with names for its inputs, outputs and itself, for ``mu_opt.connect``.
+
+        Parameters
+        ----------
+        inputs, outputs : str or sequence of str, optional
+            One name per channel; a single string names a one-channel side, or is the base name ``s`` of
+            ``s[0], s[1], …`` for several channels (python-control's vector-signal convention). None keeps the
+            current names.
+        name : str, optional
+            Block name (shown in connect's messages).
+
+        Returns
+        -------
+        UncertainSystem
+            A copy sharing the realization; names are not carried through algebra (``G * K`` has default names).
+
+        Raises
+        ------
+        DimensionError
+            If the number of names differs from the number of channels.
+        """
+        out = copy.copy(self)
+        if inputs is not None:
+            out._input_labels = _signal_labels(inputs, self.n_inputs, "inputs")
+        if outputs is not None:
+            out._output_labels = _signal_labels(outputs, self.n_outputs, "outputs")
+        if name is not None:
+            out.name = str(name)
+        return out
 
     # construction ---------------------------------------------------------------------------------------
     @classmethod
@@ -614,6 +661,21 @@ def _ops():
 
 
 # helpers ------------------------------------------------------------------------------------------------
+def _signal_labels(spec, n: int, what: str) -> tuple:
+    """Channel names from a spec: None → python-control's defaults ``u[i]``/``y[i]`` (``what`` is the prefix),
+    a string → itself (one channel) or its indexed names, a sequence → its entries (n of them)."""
+    if spec is None:
+        return tuple(f"{what}[{i}]" for i in range(n))
+    if isinstance(spec, str):
+        return (spec,) if n == 1 else tuple(f"{spec}[{i}]" for i in range(n))
+    labels = tuple(str(x) for x in spec)
+    if len(labels) != n:
+        raise DimensionError(f"{what}: expected {n} names, found {len(labels)} ({list(labels)})")
+    if len(set(labels)) != n:
+        raise DimensionError(f"{what}: names must be distinct, found {list(labels)}")
+    return labels
+
+
 def _count(n, what) -> int:
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"{what} must be a positive integer, found {n!r}")
