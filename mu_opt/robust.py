@@ -96,6 +96,16 @@ class RobustStabilityResult:
         """True when the certified margin exceeds 1 (stable over the whole modelled uncertainty set)."""
         return bool(self.lower > 1.0)
 
+    def __repr__(self) -> str:
+        verdict = "robustly stable" if self.is_robustly_stable else "not certified robustly stable"
+        nominal = "stable" if self.nominal_stable else "unstable"
+        return _summary(
+            f"RobustStabilityResult: {self.status}, {verdict} (nominal model {nominal})",
+            f"stability margin [{self.lower:.4g}, {self.upper:.4g}] at ω = {self.critical_frequency:.4g} rad/s, "
+            f"pole distance {self.pole_distance:.2g}",
+            f"destabilizing values: {_values_text(self.values)}",
+            f"blocks: {_blocks_text(self.block_names)}; {_grid_text(self.mu)}")
+
 
 @dataclass(frozen=True)
 class WorstCaseGainResult:
@@ -133,6 +143,55 @@ class WorstCaseGainResult:
     values: dict
     status: Status
     diagnostics: dict = field(default_factory=dict)
+
+    def __repr__(self) -> str:
+        return _summary(
+            f"WorstCaseGainResult: {self.status}",
+            f"worst-case gain [{self.lower:.4g}, {self.upper:.4g}] at ω = {self.critical_frequency:.4g} rad/s, "
+            f"nominal peak {_peak(self.nominal_gain):.4g}",
+            f"worst-case values: {_values_text(self.values)}",
+            f"{np.size(self.omega)} frequencies{_span_text(self.omega)}")
+
+
+def _summary(*lines: str) -> str:
+    """The compact multi-line ``repr`` of a result: a title line, then indented lines (no arrays)."""
+    return "\n  ".join(lines)
+
+
+def _peak(values) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(np.max(values)) if values.size else float("nan")
+
+
+def _values_text(values: Mapping, limit: int = 6) -> str:
+    """``name = value`` for scalars, ``name: n_states-state system`` for dynamics; at most ``limit`` entries."""
+    def one(name, value):
+        if isinstance(value, (int, float, np.floating)):
+            return f"{name} = {float(value):.4g}"
+        if isinstance(value, (complex, np.complexfloating)):
+            return f"{name} = {complex(value):.4g}"
+        order = getattr(value, "nstates", None)
+        return f"{name}: {order}-state system" if order is not None else f"{name}: {np.shape(value)} matrix"
+    items = [one(n, v) for n, v in values.items()]
+    more = f", … ({len(items) - limit} more)" if len(items) > limit else ""
+    return (", ".join(items[:limit]) + more) if items else "none"
+
+
+def _blocks_text(names) -> str:
+    counts: dict = {}
+    for name in names:
+        counts[name] = counts.get(name, 0) + 1
+    return ", ".join(f"{n}×{k}" if k > 1 else n for n, k in counts.items()) or "none"
+
+
+def _span_text(omega) -> str:
+    omega = np.asarray(omega, dtype=float) if omega is not None else np.zeros(0)
+    return f" in [{omega.min():.3g}, {omega.max():.3g}] rad/s" if omega.size else ""
+
+
+def _grid_text(mu) -> str:
+    omega = getattr(mu, "omega", None)
+    return f"μ on {np.size(omega)} frequencies{_span_text(omega)}" if omega is not None else "no μ sweep"
 
 
 # perturbation realization ---------------------------------------------------------------------------------
@@ -709,6 +768,13 @@ class RobustPerformanceResult:
     values: dict
     mu: Any
     status: Status
+
+    def __repr__(self) -> str:
+        return _summary(
+            f"RobustPerformanceResult: {self.status}, gain level γ = {self.gamma:.4g}",
+            f"performance margin [{self.lower:.4g}, {self.upper:.4g}] at ω = {self.critical_frequency:.4g} rad/s",
+            f"values reaching γ: {_values_text(self.values)}",
+            _grid_text(self.mu))
 
 
 def robgain(model, gamma: float, omega=None, *, blocks=None, k_max: float = 10.0, rtol: float = 1e-3,

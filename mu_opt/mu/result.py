@@ -71,6 +71,20 @@ class MuBounds:
     def __len__(self) -> int:
         return int(self.upper.size)
 
+    def __repr__(self) -> str:
+        n = int(self.upper.size)
+        where = f" at ω = {self.peak_omega:.4g} rad/s" if self.omega is not None and n else f" at index {self.peak_index}"
+        span = (f" on ω in [{np.min(self.omega):.3g}, {np.max(self.omega):.3g}] rad/s"
+                if self.omega is not None and n else "")
+        statuses = [str(s) for s in np.asarray(self.status, dtype=object).ravel()]
+        counts = ", ".join(f"{statuses.count(s)} {s}" for s in dict.fromkeys(statuses)) or "none"
+        rows, cols = self.blocks.matrix_shape
+        structure = self.blocks.to_matlab().tolist()
+        return (f"MuBounds: {n} matrices {rows}×{cols}{span}, method {self.method}\n"
+                f"  peak upper {self.peak_upper:.4g}{where}, peak lower {self.peak_lower:.4g}, "
+                f"max gap {float(np.max(self.gap)) if n else 0.0:.3g}\n"
+                f"  blocks {structure}; status: {counts}")
+
     @property
     def peak_omega(self) -> float | None:
         """Frequency of the peak upper bound (None without a frequency axis)."""
