@@ -3,7 +3,8 @@
 Every function takes a result object and an optional matplotlib ``Axes`` and returns the list of artists it
 drew (python-control's ``*_response`` / ``*_plot`` split). matplotlib is imported inside the functions, never
 at package import; without ``ax`` a new ``matplotlib.figure.Figure`` is made (no pyplot global state), reachable
-as ``artists[0].axes.figure``.
+as ``artists[0].axes.figure``. The step responses here are those of ``FeedbackLoop`` (u = K(r − y)); for a
+generalized plant the controller is u = K·y on its measurements, see ``mu_opt.design_plots``.
 """
 
 from __future__ import annotations

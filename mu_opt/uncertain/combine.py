@@ -281,7 +281,11 @@ def uncertain_star_product(top, bottom, n_top_lower_out: int, n_top_lower_in: in
 
 
 def uncertain_lower_lft(P, K, n_meas: int, n_con: int) -> UncertainSystem:
-    """F_l(P, K) with the uncertain channels of P (and of K) kept; P inputs [w; u], outputs [z; y]."""
+    """F_l(P, K) with the uncertain channels of P (and of K) kept; P inputs [w; u], outputs [z; y].
+
+    K closes the last channels as u = K·y (python-control's ``lft`` convention, no sign flip): the loop's sign
+    is the plant's (error feedback y = r − G u makes K act as u = K(r − y)).
+    """
     K = _coerce(K, None)
     if K.shape != (n_con, n_meas):
         raise DimensionError(f"controller must be {n_con}×{n_meas} (n_con×n_meas), found {K.shape}")
