@@ -4,8 +4,8 @@ Problems: every COMPleib problem with a performance channel of its own (``hinf_d
 ``--max-states`` states (F. Leibfritz, COMPleib, Tech. report, Univ. Trier, 2004; ``problems.compleib``).
 
 Methods (``METHODS``): ``mu_opt.hinfsyn`` with ``method="lmi"`` on the full LMI form with Clarabel, SCS and
-CVXOPT through cvxpy, the structured elimination form (CVXOPT ``conelp`` with its own KKT solver, whatever
-``solver`` says: see ``resolve_lmi_form``), ``"riccati"``, ``"auto"``, and SB10AD through python-control's
+CVXOPT through cvxpy, the structured elimination form (its γ minimization on CVXOPT ``conelp`` with its own KKT
+solver, whatever ``solver`` says, see ``resolve_lmi_form``; fallback and probes on Clarabel), ``"riccati"``, ``"auto"``, and SB10AD through python-control's
 ``control.hinfsyn``. Each case runs in a worker process (``OMP_NUM_THREADS=1``, one case at a time) that is
 killed after ``2·time_limit + 30`` s (SB10AD: ``--sb10ad-timeout``, as it returns in well under a second when
 it returns at all), so a hang (SB10AD on a plant violating its assumptions) or a crash loses that case only;
@@ -35,6 +35,8 @@ import json
 import multiprocessing
 import os
 import platform
+import signal
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -46,7 +48,7 @@ METHODS = {
     "lmi_clarabel": {"method": "lmi", "solver": "CLARABEL", "lmi_form": "full"},
     "lmi_scs": {"method": "lmi", "solver": "SCS", "lmi_form": "full"},
     "lmi_cvxopt": {"method": "lmi", "solver": "CVXOPT", "lmi_form": "full"},
-    "lmi_structured": {"method": "lmi", "solver": "CVXOPT", "lmi_form": "structured"},
+    "lmi_structured": {"method": "lmi", "solver": "CLARABEL", "lmi_form": "structured"},
     "riccati": {"method": "riccati"},
     "auto": {"method": "auto"},
     "sb10ad": {"method": "sb10ad"},
@@ -76,6 +78,8 @@ def _synthesize_mu_opt(P, n_meas, n_con, spec: dict, time_limit: float):
               "gamma_optimal": _number(result.gamma_optimal), "gamma_reported": _number(result.gamma),
               "method_used": d.get("method"), "solver": d.get("solver", spec.get("solver")),
               "lmi_form": d.get("lmi_form", spec.get("lmi_form"))}
+    if not result.ok:
+        fields["error"] = "; ".join(dict.fromkeys(d.get("warnings") or []))[:600] or None
     return result.controller, fields
 
 
@@ -225,7 +229,7 @@ def _write_json(data: dict, out: Path) -> None:
 
 def _progress(row: dict) -> str:
     gamma = row.get("gamma_verified")
-    value = f"γ = {gamma:.6g}" if gamma is not None else (row.get("error") or "")[:100]
+    value = f"γ = {gamma:.6g}" if gamma is not None else " ".join((row.get("error") or "").split())[:100]
     return f"{row['problem']:>10} ({row['nx']:>3}) {row['method']:<15} {row['status']:<13} {value} " \
            f"[{row.get('time', float('nan')):.2f} s]"
 
@@ -437,6 +441,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=RESULTS)
     parser.add_argument("--report-from", type=Path, help="rewrite the CSV/Markdown/figure of a results file")
     args = parser.parse_args()
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     if args.report_from:
         data = json.loads(args.report_from.read_text())
         write_reports(data, args.report_from, args.profile_tolerance)
