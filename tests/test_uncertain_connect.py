@@ -116,6 +116,9 @@ def test_errors_name_the_problem():
         connect([G, twin], inputs=["u_G", "e"], outputs="y_G")
     with pytest.raises(ModelError, match="'e' of 'Wp' are not driven"):
         connect([G, Wp], inputs="u_G", outputs=["z_p"])
+    other_m = (UncertainReal("m", 1.0, percent=10) * control.tf(1, [1, 1])).named("e", "z", name="other")
+    with pytest.raises(ModelError, match="two different uncertain elements share the name 'm'"):
+        connect([G, other_m], inputs=["u_G", "e"], outputs=["y_G", "z"])
     with pytest.raises(DimensionError, match="expected 1 names, found 2"):
         G.named(inputs=["a", "b"])
     with pytest.raises(ModelError, match="non-empty list"):
