@@ -139,8 +139,8 @@ def _check_signals(blocks, inputs, outputs) -> None:
         for label in sys.output_labels:
             if label in producers:
                 raise ModelError(f"output signal {label!r} is produced by both {producers[label]!r} and "
-                                 f"{_block_name(sys, i)!r}; give distinct names and add them with a "
-                                 "control.summing_junction")
+                                 f"{_block_name(sys, i)!r}; give distinct names (UncertainSystem.named, python-control's "
+                                 "outputs=) and add them with a control.summing_junction")
             producers[label] = _block_name(sys, i)
     consumers = {label: _block_name(sys, i) for i, sys in enumerate(blocks) for label in sys.input_labels}
     for spec in inputs:
