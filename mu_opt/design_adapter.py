@@ -190,7 +190,7 @@ def design_from_output(problem, output, *, function_name: str = "", options=None
         If the output has no controller, its sizes do not match the analysed problem, or the controller does
         not stabilize the analysed plant.
     """
-    from .dk import final_sweep
+    from .dk import certify, final_peak, final_sweep
     from .dk_options import MusynOptions
     from .interconnect import lower_lft
     from .io import _jsonable
@@ -219,9 +219,16 @@ def design_from_output(problem, output, *, function_name: str = "", options=None
     t0 = time.perf_counter()
     bounds = final_sweep(analysed.plant, K, analysed.n_meas, analysed.n_con, analysed.blocks, grid, options)
     t_final = time.perf_counter() - t0
+    # no record's scalings belong to this controller: the certificate fits D-scales to the final analysis
+    t0 = time.perf_counter()
+    certificate, bounds = certify(analysed.plant, K, analysed.n_meas, analysed.n_con, analysed.blocks, bounds,
+                                  options)
+    t_certificate = time.perf_counter() - t0
     omega = np.asarray(bounds.omega, dtype=float)
     upper, lower = np.asarray(bounds.upper, dtype=float), np.asarray(bounds.lower, dtype=float)
-    k = int(np.argmax(upper))
+    peak, peak_frequency = final_peak(bounds)
+    limit = (bounds.diagnostics or {}).get("infinity")
+    peak_lower = max(float(np.max(lower)), float(limit.peak_lower) if limit is not None else 0.0)
     refinement = (bounds.diagnostics or {}).get("refinement", {})
     status = Status.INACCURATE if refinement.get("converged") is False else Status.SUCCESS
     record = {"function": function_name, "registered_problem": problem.name, "analysed_variant": variant,
@@ -236,19 +243,21 @@ def design_from_output(problem, output, *, function_name: str = "", options=None
                 (isinstance(value, Mapping) and all(isinstance(v, (int, float, str, bool, np.number))
                                                     for v in value.values())):
             record[key] = _jsonable(value)
-    total = (design_time if np.isfinite(design_time) else 0.0) + t_final
+    total = (design_time if np.isfinite(design_time) else 0.0) + t_final + t_certificate
     timings = {"design": float(design_time) if np.isfinite(design_time) else 0.0, "final_analysis": t_final,
-               "iterations": 0.0, "total": total}
+               "certificate": t_certificate, "iterations": 0.0, "total": total}
     message = (f"designed by {function_name or 'a design function'}; analysed on {analysed.name!r}"
                f"{' (variant ' + repr(variant) + ')' if variant else ''}")
     diagnostics = {"final_analysis": "mixed mu on a refined grid", "message": message, "design": record,
-                   "components": components, "problem": analysed}
-    return MusynResult(status=status, controller=K, closed_loop=closed, peak_mu_upper=float(upper[k]),
-                       peak_mu_lower=float(np.max(lower)), peak_frequency=float(omega[k]), omega=omega,
+                   "components": components, "problem": analysed, "certificate": certificate}
+    if limit is not None:
+        diagnostics["infinity"] = {"mu_upper": float(limit.peak_upper), "mu_lower": float(limit.peak_lower)}
+    return MusynResult(status=status, controller=K, closed_loop=closed, peak_mu_upper=peak,
+                       peak_mu_lower=peak_lower, peak_frequency=peak_frequency, omega=omega,
                        mu_upper=upper, mu_lower=lower, best_iteration=-1, history=(), plant=analysed.plant,
                        n_meas=analysed.n_meas, n_con=analysed.n_con, blocks=analysed.blocks, options=options,
                        scalings=None, final_bounds=bounds, timings=timings, problem_name=analysed.name,
-                       diagnostics=diagnostics)
+                       diagnostics=diagnostics, peak_mu_certified=float(certificate["value"]))
 
 
 def _final_grid(problem, points, options):

@@ -27,6 +27,7 @@ import dataclasses
 import logging
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -42,7 +43,13 @@ from .exceptions import (
     SolverError,
     StructureError,
 )
-from .frequency import closed_loop_response, default_grid, frequency_response
+from .frequency import (
+    characteristic_frequencies,
+    closed_loop_response,
+    default_grid,
+    frequency_response,
+    lowest_finite_frequency,
+)
 from .interconnect import lower_lft, scale_plant
 from .status import Status
 from .systems import as_statespace, is_stable, partition_plant, statespace_data
@@ -112,6 +119,10 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
     if resonances.size:
         logger.info("synthesis grid: %d lightly damped plant-pole frequencies added (%s rad/s)", resonances.size,
                     ", ".join(f"{w:.4g}" for w in resonances))
+    omega, characteristic = _with_characteristic(P, omega, options.characteristic_frequencies)
+    if characteristic.size:
+        logger.info("synthesis grid: %d pole/zero magnitudes of P and end stand-ins added (%s rad/s)",
+                    characteristic.size, ", ".join(f"{w:.4g}" for w in characteristic))
     scalings, controller0 = _initial_data(initial, P, n_meas, n_con)
     deadline = None if options.time_limit is None else t_start + options.time_limit
 
@@ -139,19 +150,19 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
             synthesis_peak = float(history[best].peak_mu_upper)
             threshold = synthesis_peak * (1.0 + options.fit_tolerance)
             added = _refinement_points(bounds, threshold, omega)
-            if float(bounds.peak_upper) <= threshold or added.size == 0:
+            if final_peak(bounds)[0] <= threshold or added.size == 0:
                 break
             if deadline is not None and time.perf_counter() >= deadline:
                 status = Status.TIME_LIMIT
                 break
             omega = np.union1d(omega, added)
-            note = (f"grid refinement {round_ + 1}: final-analysis peak {float(bounds.peak_upper):.5g} at "
-                    f"{float(bounds.peak_omega):.4g} rad/s exceeds iteration {best + 1}'s synthesis-grid peak "
+            note = (f"grid refinement {round_ + 1}: final-analysis peak {final_peak(bounds)[0]:.5g} at "
+                    f"{final_peak(bounds)[1]:.4g} rad/s exceeds iteration {best + 1}'s synthesis-grid peak "
                     f"{synthesis_peak:.5g} by more than fit_tolerance; {added.size} frequencies added "
                     f"({', '.join(f'{w:.5g}' for w in added)}), synthesis grid now {omega.size} points")
             refinements.append({"after_iteration": best, "synthesis_peak": synthesis_peak,
-                                "final_peak": float(bounds.peak_upper),
-                                "final_peak_frequency": float(bounds.peak_omega),
+                                "final_peak": final_peak(bounds)[0],
+                                "final_peak_frequency": final_peak(bounds)[1],
                                 "added_frequencies": added.tolist(), "n_omega": int(omega.size),
                                 "status_before": str(status)})
             logger.info(note)
@@ -178,7 +189,7 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
                                         deadline, round_start)
     t_iter = time.perf_counter() - t_start
     extra = {"round_start": round_start, "finals": finals, "refinements": refinements,
-             "resonances": resonances, "final_grid": final_grid()}
+             "resonances": resonances, "characteristic": characteristic, "final_grid": final_grid()}
     return _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, t_start, t_iter,
                    problem_name, extra, dgk)
 
@@ -245,6 +256,24 @@ def _with_resonances(P, omega, damping):
     return (np.union1d(omega, added) if added.size else omega), added
 
 
+_END_STAND_INS = 1e-2
+"""Stand-ins for ω = 0 and ω → ∞ on a synthesis grid (D-scales are fitted on log ω): this factor below its
+lowest and 1/this above its highest point (a first-order factor is within 0.005 % of its limit there). A grid
+refinement adds one when the final analysis peaks at ω = 0 or ω → ∞ above the synthesis-grid peak."""
+
+
+def _with_characteristic(P, omega, enabled):
+    """The grid with every pole and zero magnitude of P (``characteristic_frequencies``, however far outside
+    the grid) added as single points; returns (grid, added frequencies).
+
+    The dense part stays where it was: slow weight poles are single points, so they do not thin it (the reason
+    ``default_grid`` leaves them out of its range)."""
+    if not enabled:
+        return omega, np.zeros(0)
+    added = _new_points(characteristic_frequencies(P), omega)
+    return (np.union1d(omega, added) if added.size else omega), added
+
+
 def _new_points(candidates, omega):
     """Sorted unique positive candidates more than 1e-6 (relative) away from every point of ``omega``."""
     candidates = np.unique(np.asarray(candidates, dtype=float))
@@ -271,7 +300,14 @@ def _refinement_points(bounds, threshold, omega):
     peaks = np.flatnonzero((u > threshold) & (u >= padded[:-2]) & (u >= padded[2:]))
     peaks = peaks[np.argsort(u[peaks])[::-1][:_REFINE_PEAKS]]
     index = np.unique(np.clip(np.concatenate([peaks - 1, peaks, peaks + 1]), 0, w.size - 1)) if peaks.size else peaks
-    return _new_points(w[index], omega)
+    points = [w[index]]
+    positive = np.concatenate([w[w > 0], omega])
+    if np.any(w[peaks] == 0):   # a peak at ω = 0: its stand-in below every positive point
+        points.append([_END_STAND_INS * positive.min()])
+    limit = (getattr(bounds, "diagnostics", None) or {}).get("infinity")
+    if limit is not None and float(limit.peak_upper) > threshold:   # a peak at ω → ∞
+        points.append([positive.max() / _END_STAND_INS])
+    return _new_points(np.concatenate(points), omega)
 
 
 def _final_of(P, n_meas, n_con, blocks, grid, options, history, index, finals):
@@ -282,7 +318,7 @@ def _final_of(P, n_meas, n_con, blocks, grid, options, history, index, finals):
         finals[index] = (final_sweep(P, history[index].controller, n_meas, n_con, blocks, grid, options),
                          time.perf_counter() - t)
         history[index] = dataclasses.replace(history[index],
-                                             final_peak_mu_upper=float(finals[index][0].peak_upper))
+                                             final_peak_mu_upper=final_peak(finals[index][0])[0])
     return finals[index]
 
 
@@ -1032,7 +1068,7 @@ def _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, 
             t = time.perf_counter()
             dk_index = _best_index([r if r.kind != "g_step" else dataclasses.replace(r, controller=None)
                                     for r in history], round_start)
-            peaks = {index: float(final_of(index)[0].peak_upper) for index in (dk_index, best_index)}
+            peaks = {index: final_peak(final_of(index)[0])[0] for index in (dk_index, best_index)}
             dgk["final_peak_dk"], dgk["final_peak_dgk"] = peaks[dk_index], peaks[best_index]
             if peaks[dk_index] <= peaks[best_index]:
                 best_index = dk_index
@@ -1044,8 +1080,8 @@ def _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, 
         if options.final_analysis:
             final_of(best_index)
             # earlier grid rounds' best designs compete by their certified final-analysis peaks
-            lowest = min(float(f[0].peak_upper) for f in finals.values())
-            tied = [i for i, f in finals.items() if float(f[0].peak_upper) <= lowest * (1.0 + _TIE)]
+            lowest = min(final_peak(f[0])[0] for f in finals.values())
+            tied = [i for i, f in finals.items() if final_peak(f[0])[0] <= lowest * (1.0 + _TIE)]
             if best_index not in tied:
                 best_index = min(tied, key=lambda i: (history[i].controller_order, i))
             final = finals[best_index][0]
@@ -1068,28 +1104,54 @@ def _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, 
     except KeyboardInterrupt:
         status, message = Status.INTERRUPTED, "interrupted during the reduction or its final analysis"
         controller, final = best.controller, finals.get(best_index, (None, 0.0))[0]
-    if final is not None:
-        f_omega = np.asarray(final.omega, dtype=float)
-        f_upper, f_lower = np.asarray(final.upper, dtype=float), np.asarray(final.lower, dtype=float)
-    else:
-        f_omega, f_upper, f_lower = best.omega, best.mu_upper, best.mu_lower
-    k = int(np.argmax(f_upper))
+    t = time.perf_counter()
+    try:
+        certificate, final = certify(P, controller, n_meas, n_con, blocks, final, options,
+                                     [best.scalings, best.next_scalings], grid_peak=best.peak_mu_complex,
+                                     kstep_gamma=best.gamma if best.kind == "dk" and controller is best.controller
+                                     else None)
+    except KeyboardInterrupt:
+        status, message = Status.INTERRUPTED, "interrupted during the all-frequency certificate"
+        certificate = {"value": float("nan"), "frequency": float("nan"), "source": "interrupted"}
+    timings["certificate"] = time.perf_counter() - t
+    peak, peak_frequency, peak_lower, f_omega, f_upper, f_lower = _peaks(final, best)
     timings["total"] = time.perf_counter() - t_start
     diagnostics = {"synthesis_omega": omega, "message": message,
                    "final_analysis": "mixed mu on a refined grid" if final is not None else "synthesis grid",
                    "resonance_frequencies": np.asarray(extra["resonances"], dtype=float),
-                   "grid_refinements": tuple(extra["refinements"])}
+                   "characteristic_frequencies": np.asarray(extra["characteristic"], dtype=float),
+                   "grid_refinements": tuple(extra["refinements"]), "certificate": certificate}
+    limit = None if final is None else final.diagnostics.get("infinity")
+    if limit is not None:
+        diagnostics["infinity"] = {"mu_upper": float(limit.peak_upper), "mu_lower": float(limit.peak_lower)}
     if dgk:
         dgk["chosen"] = "dgk" if best.kind == "g_step" else "dk"
         diagnostics["dgk"] = dgk
     scalings = best.next_scalings if best.next_scalings is not None else best.scalings
     return MusynResult(
         status=status, controller=controller, closed_loop=lower_lft(P, controller, n_meas, n_con),
-        peak_mu_upper=float(f_upper[k]), peak_mu_lower=float(np.max(f_lower)), peak_frequency=float(f_omega[k]),
+        peak_mu_upper=peak, peak_mu_lower=peak_lower, peak_frequency=peak_frequency,
         omega=f_omega, mu_upper=f_upper, mu_lower=f_lower, best_iteration=best_index, history=tuple(history),
         plant=P, n_meas=n_meas, n_con=n_con, blocks=blocks, options=options, scalings=scalings,
         final_bounds=final, timings=timings, problem_name=problem_name, reduction=reduction,
-        diagnostics=diagnostics)
+        diagnostics=diagnostics, peak_mu_certified=float(certificate["value"]))
+
+
+def _peaks(final, record):
+    """(peak upper, its frequency, peak lower, ω, upper, lower) of the final analysis (the limit ω → ∞
+    included), or of the record's synthesis-grid bounds without one."""
+    if final is None:
+        upper = np.asarray(record.mu_upper, dtype=float)
+        k = int(np.argmax(upper))
+        return (float(upper[k]), float(record.omega[k]), float(np.max(record.mu_lower)), record.omega, upper,
+                np.asarray(record.mu_lower, dtype=float))
+    peak, where = final_peak(final)
+    lower = float(final.peak_lower)
+    limit = final.diagnostics.get("infinity")
+    if limit is not None:
+        lower = max(lower, float(limit.peak_lower))
+    return (peak, where, lower, np.asarray(final.omega, dtype=float), np.asarray(final.upper, dtype=float),
+            np.asarray(final.lower, dtype=float))
 
 
 def _final_grid(omega, options):
@@ -1099,22 +1161,240 @@ def _final_grid(omega, options):
 
 
 def final_sweep(P, K, n_meas, n_con, blocks, grid, options):
-    """Mixed μ of F_l(P, K) on ``grid`` refined around the peak (``mu_sweep(..., refine=True)``).
+    """Mixed μ of F_l(P, K) on ``grid`` completed by ``analysis_grid`` and refined around the peak
+    (``mu_sweep(..., refine=True)``), with the limit ω → ∞ bounded as well.
 
-    Returns the ``MuBounds``. The μ engine absorbs the linear-algebra failures that once needed fallbacks here: its lower bound replaces a singular
-    eigenvector matrix by the pseudo-inverse and a failed eigen-decomposition by NaN candidates, and a
-    ``LinAlgError`` left in the lower bound gives lower = 0 with a warning (``mu_opt.mu.lower``,
-    ``mu_opt.mu.bounds``). A linear-algebra error that still escapes is raised as ``SolverError``.
+    Returns the ``MuBounds``; ``diagnostics["infinity"]`` holds the one-matrix bounds of N(j∞) = F_l(D_P, D_K)
+    (``final_peak`` combines both). The μ engine absorbs the linear-algebra failures that once needed fallbacks
+    here: its lower bound replaces a singular eigenvector matrix by the pseudo-inverse and a failed
+    eigen-decomposition by NaN candidates, and a ``LinAlgError`` left in the lower bound gives lower = 0 with a
+    warning (``mu_opt.mu.lower``, ``mu_opt.mu.bounds``). A linear-algebra error that still escapes is raised as
+    ``SolverError``.
     """
     from .mu import mu_sweep
 
     try:
-        bounds = mu_sweep(P, blocks, grid, controller=K, n_meas=n_meas, n_con=n_con, n_jobs=options.n_jobs,
-                          method=options.dstep_method, solver=options.dstep_solver or "CLARABEL", rng=options.seed,
-                          refine=True)
-    except (np.linalg.LinAlgError, FloatingPointError) as exc:
+        bounds = mu_sweep(P, blocks, analysis_grid(P, K, grid), controller=K, n_meas=n_meas, n_con=n_con,
+                          n_jobs=options.n_jobs, method=options.dstep_method,
+                          solver=options.dstep_solver or "CLARABEL", rng=options.seed, refine=True, infinity=True)
+    except (np.linalg.LinAlgError, FloatingPointError, ModelError) as exc:
         raise SolverError(f"the final mu analysis failed: {exc}") from exc
     return bounds
+
+
+def analysis_grid(P, K, grid) -> np.ndarray:
+    """``grid`` with ω = 0 (or, when P or K has a pole at s = 0, the lowest frequency where both are finite,
+    ``lowest_finite_frequency``) and every pole and zero magnitude of P, however slow, added.
+
+    The grid of every final analysis: a peak at ω = 0 or at a slow weight pole left out of the dense grid is
+    otherwise missed (issue 17: on Gu et al.'s mass–spring–damper a demanding noise weight puts μ = 9.5 at
+    ω = 0 while a grid from 8e-3 rad/s reported 2.05).
+
+    Returns
+    -------
+    omega : ndarray, shape (n,)
+        Strictly increasing, the first entry 0 unless P or K has a pole at s = 0.
+    """
+    grid = np.asarray(grid, dtype=float)
+    positive = grid[grid > 0]
+    extra = _new_points(characteristic_frequencies(P), positive)
+    positive = np.union1d(positive, extra)
+    low = lowest_finite_frequency(P, K, lowest_positive=float(positive[0]))
+    return positive if low > 0 and low >= positive[0] else np.concatenate([[low], positive])
+
+
+def final_peak(bounds) -> tuple[float, float]:
+    """(peak μ upper bound, its frequency) of a final analysis, the limit ω → ∞ included (frequency ``inf``
+    when that limit is the largest)."""
+    peak, where = float(bounds.peak_upper), float(bounds.peak_omega)
+    limit = (bounds.diagnostics or {}).get("infinity")
+    if limit is not None and float(limit.peak_upper) > peak:
+        return float(limit.peak_upper), float("inf")
+    return peak, where
+
+
+def certify(P, K, n_meas, n_con, blocks, final, options, scalings=(), *, grid_peak=float("nan"),
+            kstep_gamma=None):
+    """All-frequency certificate of the peak μ of F_l(P, K): the H∞ norm of the D-scaled closed loop.
+
+    For any stable, minimum-phase rational D(s) that commutes with Δ (the fitted D-scales: d_i(s)·I per full
+    block, a full matrix per repeated scalar block, the performance block's scaling 1),
+    ‖D_L N D_R⁻¹‖∞ ≥ σ̄(D_L(jω) N(jω) D_R(jω)⁻¹) ≥ μ(N(jω)) at every ω, 0 and ∞ included (Doyle 1982;
+    Skogestad & Postlethwaite 2005, eq. (8.87)). This bounds the complex μ; with real blocks (mixed μ, D-G
+    scalings) the same D-only norm still bounds the complex μ of the complexified structure, which bounds the
+    mixed μ, so it is valid and more conservative. The norm is computed by the solver-independent verifiers
+    (``mu_opt.hinf_norm`` on the scaled closed loop, and ``closed_loop_hinf_norm`` from P(jω), K(jω); the
+    larger is kept) for D = I and for each of ``scalings`` (the K-step's scalings — the K-step's γ is that
+    norm — and those fitted to the controller's bounds); the smallest is the certificate.
+
+    When it exceeds the complex-μ peak of the final analysis (ω → ∞ included) by more than
+    ``options.fit_tolerance``, the final analysis is refined at the certificate's peak frequency (mixed μ,
+    ``mu_sweep`` around the three points ω_c·(1 ± 1e-3), ω_c), and if the gap stays, D-scales are fitted to
+    the final analysis's complex-μ scalings and their norm is a further candidate; a ``RuntimeWarning`` says
+    so if the gap still stays.
+
+    Parameters
+    ----------
+    P, K : system
+        Generalized plant and stabilizing controller.
+    n_meas, n_con : int
+    blocks : BlockStructure
+    final : MuBounds or None
+        Final analysis of F_l(P, K) (``final_sweep``); None: no refinement, ``grid_peak`` is the reference.
+    options : MusynOptions
+    scalings : sequence of DScalings or None
+        Candidate D-scalings (None entries skipped).
+    grid_peak : float
+        Reference complex-μ grid peak when ``final`` is None.
+    kstep_gamma : float, optional
+        The K-step's verified γ for the first candidate scalings, recorded for comparison.
+
+    Returns
+    -------
+    certificate : dict
+        ``value`` (the certified peak, ``inf`` when no candidate could be evaluated), ``frequency`` (rad/s of
+        that norm's peak; ``inf`` for the high-frequency limit), ``source``, ``candidates`` (label → norm),
+        ``grid_peak`` (the complex-μ reference), ``kstep_gamma``, ``refined_frequencies``, ``fitted``
+        (whether D-scales were fitted to the final analysis), ``within_tolerance`` and ``note``.
+    final : MuBounds or None
+        ``final`` with the refinement points merged in.
+    """
+    labels = ("scalings of the K-step that made the controller", "D-scales fitted to the controller's bounds")
+    candidates = {"unscaled loop (D = I)": _scaled_loop_norm(P, K, n_meas, n_con, None)}
+    for label, scaling in zip(labels, scalings):
+        if scaling is not None:
+            candidates[label] = _scaled_loop_norm(P, K, n_meas, n_con, scaling)
+    complex_blocks = blocks.complexified()
+    complex_bounds, at_infinity = _complex_reference(P, K, n_meas, n_con, blocks, final, options, grid_peak)
+    reference = _reference_peak(complex_bounds, at_infinity)
+    tolerance = 1.0 + max(options.fit_tolerance, 1e-6)
+    refined, fitted = [], False
+
+    def best():
+        label = min(candidates, key=lambda k: candidates[k][0])
+        return label, candidates[label][0], candidates[label][1]
+
+    label, value, where = best()
+    if final is not None and value > reference * tolerance and np.isfinite(where):
+        final, complex_bounds, refined = _refine_at(P, K, n_meas, n_con, blocks, final, complex_bounds, where,
+                                                    options)
+        reference = _reference_peak(complex_bounds, at_infinity)
+    if final is not None and value > reference * tolerance and complex_bounds is not None:
+        fit = _fit_to_final(P, K, n_meas, n_con, complex_blocks, complex_bounds, options)
+        if fit is not None:
+            candidates["D-scales fitted to the final analysis"] = _scaled_loop_norm(P, K, n_meas, n_con, fit)
+            fitted = True
+            label, value, where = best()
+    within = bool(value <= reference * tolerance)
+    note = ""
+    if not within:
+        note = (f"certified peak mu {value:.5g} (H-infinity norm of the D-scaled closed loop, all frequencies, "
+                f"peak at {where:.4g} rad/s) exceeds the grid peak {reference:.5g} (complex mu) by more than "
+                f"fit_tolerance={options.fit_tolerance:g} after refining the grid there"
+                + (" and fitting D-scales to the final analysis" if fitted else "")
+                + ": the fitted D-scales are conservative there, or mu peaks between grid points")
+        logger.warning(note)
+        warnings.warn(note, RuntimeWarning, stacklevel=3)
+    return ({"value": float(value), "frequency": float(where), "source": label,
+             "candidates": {k: float(v[0]) for k, v in candidates.items()}, "grid_peak": float(reference),
+             "kstep_gamma": None if kstep_gamma is None else float(kstep_gamma),
+             "refined_frequencies": [float(w) for w in refined], "fitted": fitted, "within_tolerance": within,
+             "note": note}, final)
+
+
+def _scaled_loop_norm(P, K, n_meas, n_con, scalings):
+    """(‖D_L F_l(P, K) D_R⁻¹‖∞, peak frequency) by the independent verifiers, the larger of the two kept;
+    (inf, nan) if it cannot be evaluated."""
+    from .verify import closed_loop_hinf_norm, hinf_norm
+
+    plant = P if scalings is None else scale_plant(P, scalings.left, scalings.left_inverse, scalings.right,
+                                                   scalings.right_inverse, n_meas, n_con).scaled
+    try:
+        from_parts = closed_loop_hinf_norm(plant, K, n_meas, n_con)
+        state_space = hinf_norm(lower_lft(plant, K, n_meas, n_con))
+    except (np.linalg.LinAlgError, ModelError, DimensionError, ValueError) as exc:
+        logger.info("scaled closed-loop norm failed (%s)", exc)
+        return float("inf"), float("nan")
+    norm, where = max(from_parts, state_space, key=lambda x: x[0])
+    return float(norm), float(where)
+
+
+def _complex_reference(P, K, n_meas, n_con, blocks, final, options, grid_peak):
+    """(complex-μ bounds on the final grid or None, complex-μ upper bound at ω → ∞); for structures without
+    real blocks the final analysis itself."""
+    if final is None:
+        return None, float(grid_peak)
+    limit = final.diagnostics.get("infinity")
+    if not blocks.has_real:
+        return final, (float(limit.peak_upper) if limit is not None else 0.0)
+    from .mu import mussv
+    from .mu.sweep import high_frequency_limit
+
+    omega = np.asarray(final.omega, dtype=float)
+    N = closed_loop_response(P, K, omega, n_meas, n_con)
+    complex_bounds = dataclasses.replace(_dstep(N, blocks.complexified(), omega, options), omega=omega)
+    at_infinity = mussv(high_frequency_limit(P, K, n_meas, n_con), blocks.complexified(), lower=False)
+    return complex_bounds, float(at_infinity.peak_upper)
+
+
+def _reference_peak(complex_bounds, at_infinity):
+    """The complex-μ peak the certificate is compared with (ω → ∞ included)."""
+    return at_infinity if complex_bounds is None else max(float(complex_bounds.peak_upper), at_infinity)
+
+
+_CERTIFICATE_SPREAD = 1e-3
+"""Relative offsets ω_c·(1 ± this) of the points a certificate refinement adds around its peak frequency ω_c."""
+
+
+def _refine_at(P, K, n_meas, n_con, blocks, final, complex_bounds, where, options):
+    """The final analysis (and its complex-μ companion) with ω_c and its neighbours added; returns
+    (final, complex bounds, added frequencies)."""
+    from .mu import mu_sweep
+    from .mu.result import concatenate
+
+    points = np.array([0.0]) if where == 0 else where * np.array([1 / (1 + _CERTIFICATE_SPREAD), 1.0,
+                                                                  1 + _CERTIFICATE_SPREAD])
+    points = points[~np.isin(points, final.omega)]
+    if points.size == 0:
+        return final, complex_bounds, []
+    try:
+        extra = mu_sweep(P, blocks, points, controller=K, n_meas=n_meas, n_con=n_con, method=options.dstep_method,
+                         solver=options.dstep_solver or "CLARABEL", rng=options.seed, refine=points.size > 1)
+    except (np.linalg.LinAlgError, FloatingPointError, ModelError) as exc:
+        logger.info("certificate refinement at %.4g rad/s failed (%s)", where, exc)
+        return final, complex_bounds, []
+
+    def merged(a, b):
+        omega = np.concatenate([np.asarray(a.omega, dtype=float), np.asarray(b.omega, dtype=float)])
+        joined = concatenate([a, b], order=np.argsort(omega, kind="stable"))
+        return dataclasses.replace(joined, diagnostics=dict(a.diagnostics))
+
+    added = np.asarray(extra.omega, dtype=float)
+    final = merged(final, extra)
+    if complex_bounds is not None and blocks.has_real:
+        N = closed_loop_response(P, K, added, n_meas, n_con)
+        more = dataclasses.replace(_dstep(N, blocks.complexified(), added, options), omega=added)
+        complex_bounds = merged(complex_bounds, more)
+    elif complex_bounds is not None:
+        complex_bounds = final
+    return final, complex_bounds, added.tolist()
+
+
+def _fit_to_final(P, K, n_meas, n_con, complex_blocks, complex_bounds, options):
+    """D-scales fitted to the complex-μ scalings of the final analysis (positive frequencies), or None."""
+    from .mu.result import concatenate
+
+    omega = np.asarray(complex_bounds.omega, dtype=float)
+    index = np.flatnonzero(omega > 0)
+    if index.size < 2:
+        return None
+    bounds = concatenate([complex_bounds], order=index)
+    N = closed_loop_response(P, K, omega[index], n_meas, n_con)
+    try:
+        return _fit(omega[index], bounds, complex_blocks, N, options, None, int(as_statespace(P).nstates))[0]
+    except (FitError, SolverError, np.linalg.LinAlgError) as exc:
+        logger.info("D-scale fit to the final analysis failed (%s)", exc)
+        return None
 
 
 def _reduce(P, K, n_meas, n_con, blocks, omega, options, best):

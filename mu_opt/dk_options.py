@@ -123,6 +123,14 @@ class MusynOptions:
         (the Riccati method still runs); if no method is left, the iteration's record has status
         ``solver_failed`` with a message saying why, and the run returns the best design so far. None: no limit.
         Default 40.
+    characteristic_frequencies : bool
+        Add to the synthesis grid, as single points, every pole and zero magnitude of P however slow or fast
+        (``mu_opt.characteristic_frequencies``: the weights' poles and zeros included); the dense part of the
+        grid stays where it is. The final analysis always adds ω = 0 (or the lowest frequency where P and K
+        are finite), the pole and zero magnitudes of P and the limit ω → ∞, whatever this option says; when
+        it peaks at ω = 0 or ∞ above the synthesis-grid peak, a grid refinement (``max_grid_refinements``)
+        adds a stand-in for that end to the synthesis grid (D-scales are fitted on log ω, so 0 and ∞
+        themselves cannot be grid points): 1e-2 times its lowest point, 1e2 times its highest. Default True.
     """
 
     omega: object = None
@@ -155,6 +163,7 @@ class MusynOptions:
     max_grid_refinements: int = 2
     max_scaled_order: int | None = 60
     max_lmi_order: int | None = 40
+    characteristic_frequencies: bool = True
 
     def __post_init__(self) -> None:
         if self.omega is not None:
@@ -206,7 +215,7 @@ class MusynOptions:
             value = getattr(self, name)
             if value is not None and not isinstance(value, str):
                 raise OptionsError(f"MusynOptions.{name} must be a solver name or None, found {value!r}")
-        for name in ("mixed", "verbose", "final_analysis", "reduce"):
+        for name in ("mixed", "verbose", "final_analysis", "reduce", "characteristic_frequencies"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise OptionsError(f"MusynOptions.{name} must be True or False, found {getattr(self, name)!r}")
         if self.callback is not None and not callable(self.callback):

@@ -190,9 +190,11 @@ class MusynResult:
         F_l(P, controller), states [x_P; x_K].
     peak_mu_upper, peak_mu_lower : float
         Peak μ bounds of the final analysis (full mixed μ on the refined grid when
-        ``options.final_analysis``, else the synthesis-grid bounds of the best iteration).
+        ``options.final_analysis``, else the synthesis-grid bounds of the best iteration). The final grid
+        contains ω = 0 (or the lowest frequency where P and K are finite) and every pole and zero magnitude
+        of P, and the limit ω → ∞ is bounded too (``diagnostics["infinity"]``).
     peak_frequency : float
-        Frequency (rad/s) of ``peak_mu_upper``.
+        Frequency (rad/s) of ``peak_mu_upper``; ``inf`` when the limit ω → ∞ is the peak.
     omega : ndarray, shape (n,)
         Grid of the final analysis.
     mu_upper, mu_lower : ndarray, shape (n,)
@@ -219,9 +221,18 @@ class MusynResult:
     reduction : mapping
         Reduction details (orders tried, μ per order) or empty.
     diagnostics : mapping
-        Anything else worth keeping (synthesis grid, messages, ``"resonance_frequencies"`` added to the grid,
-        ``"grid_refinements"``: one dict per refinement round; for a design function's design ``"design"``,
-        its JSON-ready record, and ``"components"``, name → ``MusynResult`` of its sub-designs).
+        Anything else worth keeping (synthesis grid, messages, ``"resonance_frequencies"`` and
+        ``"characteristic_frequencies"`` added to the grid, ``"grid_refinements"``: one dict per refinement
+        round, ``"infinity"``: the μ bounds of N(j∞), ``"certificate"``: how ``peak_mu_certified`` was
+        obtained (``mu_opt.dk.certify``); for a design function's design ``"design"``, its JSON-ready record,
+        and ``"components"``, name → ``MusynResult`` of its sub-designs).
+    peak_mu_certified : float
+        All-frequency certificate: ‖D_L(s) N(s) D_R(s)⁻¹‖∞ with rational D-scales commuting with Δ (the
+        smallest over D = I, the K-step's scalings and those fitted to the controller), an upper bound of μ
+        (complex μ, hence also mixed μ) of N(jω) at every ω, 0 and ∞ included — not only on the grid. When it
+        exceeded the grid's complex-μ peak by more than ``fit_tolerance`` the final grid was refined at its
+        peak frequency (a ``RuntimeWarning`` if the gap stayed). NaN where none was computed (designs loaded
+        from older files).
     """
 
     status: Status
@@ -246,6 +257,7 @@ class MusynResult:
     problem_name: str = ""
     reduction: Mapping[str, object] = field(default_factory=dict)
     diagnostics: Mapping[str, object] = field(default_factory=dict)
+    peak_mu_certified: float = float("nan")
 
     @property
     def controller_order(self) -> int:
@@ -264,6 +276,13 @@ class MusynResult:
             f"(lower bound {self.peak_mu_lower:.4f}, {self.omega.size} frequencies)"),
             f"controller order: {self.controller_order}",
         ]
+        certificate = dict(self.diagnostics.get("certificate", {}))
+        if np.isfinite(self.peak_mu_certified) or certificate:
+            lines.insert(2, f"certified peak mu (all frequencies): {self.peak_mu_certified:.4f} at "
+                            f"{certificate.get('frequency', float('nan')):.4g} rad/s (H-infinity norm of the "
+                            f"D-scaled closed loop, {certificate.get('source', 'D-scales')})")
+            if certificate.get("note"):
+                lines.insert(3, f"warning: {certificate['note']}")
         if self.history:
             lines.append(f"best iteration: {self.best_iteration + 1} of {len(self.history)}")
         for step in self.diagnostics.get("grid_refinements", ()):

@@ -13,26 +13,51 @@ import numpy as np
 from .exceptions import DimensionError, ModelError
 from .systems import as_statespace, balance_realization, statespace_data
 
-__all__ = ["default_grid", "frequency_response", "discrete_frequency_response", "closed_loop_response", "check_grid",
+__all__ = ["default_grid", "characteristic_frequencies", "lowest_finite_frequency",
+           "frequency_response", "discrete_frequency_response", "closed_loop_response", "check_grid",
            "sample_time"]
 
 
 def default_grid(*systems, n_points: int = 200, decades_beyond: float = 2.0,
                  omega_min: float | None = None, omega_max: float | None = None,
-                 relative_floor: float = 1e-4) -> np.ndarray:
-    """Logarithmic grid covering the dynamics of ``systems``.
+                 relative_floor: float = 1e-4, characteristic: bool = False, dc: bool = False) -> np.ndarray:
+    """Logarithmic grid covering the dynamics of ``systems``, optionally with their characteristic frequencies.
 
-    The range spans the smallest and largest pole magnitudes of the given systems, widened by
+    The dense part spans the smallest and largest pole magnitudes of the given systems, widened by
     ``decades_beyond`` decades on each side (1e-3…1e3 rad/s when no system is given). Poles slower than
     ``relative_floor`` times the fastest one (the near-integrators of performance weights, at 1e-6…1e-8) are
-    left out of the range: they would stretch the grid over decades where nothing happens and thin it
+    left out of that range: they would stretch the grid over decades where nothing happens and thin it
     where μ peaks (on the S&P distillation problem a grid down to 1e-8 rad/s made the first D-fit miss its
     tolerance and the D-K iteration stall at 1.035 instead of 1.019).
 
+    Left out of the dense range is not left out of the grid: with ``characteristic`` every pole and zero
+    magnitude of the systems (``characteristic_frequencies``), however slow or fast, is added as a single
+    point, so a peak at a slow weight pole is seen without thinning the dense part. With ``dc`` the grid
+    starts at ω = 0, or, when a system has a pole at s = 0 (where its response is infinite), at the lowest
+    frequency where all are finite that the grid uses: 1e-3 times its smallest positive point.
+
+    Parameters
+    ----------
+    *systems : system
+        Systems whose poles (and zeros, with ``characteristic``) place the grid.
+    n_points : int
+        Points of the dense logarithmic part.
+    decades_beyond : float
+        Decades added below the slowest and above the fastest pole kept.
+    omega_min, omega_max : float, optional
+        Range of the dense part (overrides the poles).
+    relative_floor : float
+        Poles slower than this times the fastest one do not stretch the dense part.
+    characteristic : bool
+        Add every pole and zero magnitude as a single point (default False: the dense part only).
+    dc : bool
+        Add ω = 0 (or the low-frequency stand-in above when a system has a pole at s = 0). Default False.
+
     Returns
     -------
-    omega : ndarray, shape (n_points,)
-        Strictly increasing frequencies in rad/s.
+    omega : ndarray, shape (n_points + n_added,)
+        Strictly increasing frequencies in rad/s (``n_added`` = 0 with the defaults); the first is 0 with ``dc``
+        unless a system has a pole at s = 0.
     """
     if n_points < 2:
         raise ValueError(f"n_points must be at least 2, found {n_points}")
@@ -53,7 +78,96 @@ def default_grid(*systems, n_points: int = 200, decades_beyond: float = 2.0,
         hi = 1e3
     if not (0 < lo < hi) or not np.isfinite(hi):
         raise ValueError(f"grid needs 0 < omega_min < omega_max, found {lo}, {hi}")
-    return np.logspace(np.log10(lo), np.log10(hi), n_points)
+    omega = np.logspace(np.log10(lo), np.log10(hi), n_points)
+    if characteristic:
+        extra = characteristic_frequencies(*systems)
+        if extra.size:
+            distance = np.min(np.abs(np.log(extra[:, None]) - np.log(omega[None, :])), axis=1)
+            omega = np.union1d(omega, extra[distance > 1e-9])
+    if dc:
+        omega = np.concatenate([[lowest_finite_frequency(*systems, lowest_positive=omega[0])], omega])
+    return omega
+
+
+_ZERO_POLE = 1e-12
+"""A pole with |λ| ≤ this × max(1, ‖A‖₁) counts as s = 0 (an integrator: the response at ω = 0 is infinite)."""
+
+_AXIS_POLE = 1e-10
+"""A pole with |Re λ| ≤ this × max(1, |λ|) lies on the imaginary axis: ``characteristic_frequencies`` lists
+neither its magnitude nor any point within a relative 1e-6 of its frequency |Im λ| (the response is infinite
+there)."""
+
+_MAX_CHANNEL_ZEROS = 2500
+"""Largest number of input-output channels whose zeros ``characteristic_frequencies`` computes one by one."""
+
+
+def characteristic_frequencies(*systems) -> np.ndarray:
+    """The distinct positive magnitudes |λ| of the poles and of the channel zeros of ``systems``, sorted.
+
+    The zeros are those of every scalar channel (C_i, A, B_j, D_ij), i.e. the finite generalized eigenvalues
+    of the pencil [[A, b_j], [c_i, d_ij]] − λ·diag(I, 0): the zeros of a weight inside a generalized plant are
+    zeros of the channels it sits on. Poles on the imaginary axis are left out (with any point within a
+    relative 1e-6 of their frequency), since the response is infinite there. Zeros below √(eps·‖pencil‖₁) count as zeros at s = 0 (the accuracy of a
+    double zero there) and are not listed. Systems with more than ``_MAX_CHANNEL_ZEROS`` channels contribute their
+    poles only. Poles at s = 0 have no magnitude to add (see ``default_grid(..., dc=True)``).
+
+    Returns
+    -------
+    omega : ndarray, shape (n,)
+        Strictly increasing positive frequencies in rad/s (merged within a relative 1e-9).
+    """
+    import scipy.linalg
+
+    values, on_axis = [], []
+    for sys in systems:
+        A, B, C, D = statespace_data(sys)
+        n = A.shape[0]
+        if n == 0:
+            continue
+        poles = np.linalg.eigvals(A)
+        axis = np.abs(poles.real) <= _AXIS_POLE * np.maximum(1.0, np.abs(poles))
+        on_axis.append(np.abs(poles[axis].imag))
+        values.append(np.abs(poles[~axis]))
+        if D.size > _MAX_CHANNEL_ZEROS:
+            continue
+        E = np.zeros((n + 1, n + 1))
+        E[:n, :n] = np.eye(n)
+        for i in range(D.shape[0]):
+            for j in range(D.shape[1]):
+                if not (np.any(C[i]) and np.any(B[:, j])):
+                    continue
+                pencil = np.block([[A, B[:, j:j + 1]], [C[i:i + 1], D[i:i + 1, j:j + 1]]])
+                alpha, beta = scipy.linalg.eigvals(pencil, E, homogeneous_eigvals=True)
+                finite = np.abs(beta) > 1e-10 * np.maximum(np.abs(alpha), 1e-300)
+                zeros = np.abs(alpha[finite] / beta[finite])
+                # a multiple zero at s = 0 (a velocity output, a differentiating weight) comes out at
+                # ~(eps·scale)^(1/k): 4e-9…2e-8 for the mass–spring–damper's channels; ω = 0 is the dc point's
+                origin = np.sqrt(np.finfo(float).eps * max(1.0, float(np.linalg.norm(pencil, 1))))
+                values.append(zeros[zeros > origin])
+    if not values:
+        return np.zeros(0)
+    mags = np.concatenate(values)
+    scale = max((float(np.linalg.norm(statespace_data(s)[0], 1)) for s in systems), default=1.0)
+    mags = np.sort(mags[np.isfinite(mags) & (mags > _ZERO_POLE * max(1.0, scale))])
+    if mags.size == 0:
+        return mags
+    keep = np.concatenate([[True], np.diff(np.log(mags)) > 1e-9])
+    mags = mags[keep]
+    axis = np.concatenate(on_axis) if on_axis else np.zeros(0)
+    axis = axis[axis > 0]
+    if axis.size:   # the response is infinite at an undamped pole's frequency: no grid point there
+        mags = mags[np.min(np.abs(np.log(mags[:, None]) - np.log(axis[None, :])), axis=1) > 1e-6]
+    return mags
+
+
+def lowest_finite_frequency(*systems, lowest_positive: float) -> float:
+    """ω = 0 unless one of ``systems`` has a pole at s = 0 (its response is infinite there); then the stand-in
+    1e-3 × ``lowest_positive`` (a grid's smallest positive frequency, rad/s)."""
+    for sys in systems:
+        A = statespace_data(sys)[0]
+        if A.size and np.min(np.abs(np.linalg.eigvals(A))) <= _ZERO_POLE * max(1.0, float(np.linalg.norm(A, 1))):
+            return 1e-3 * lowest_positive
+    return 0.0
 
 
 def check_grid(omega) -> np.ndarray:

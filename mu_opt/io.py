@@ -27,9 +27,11 @@ from .systems import as_statespace, statespace_data
 
 __all__ = ["DESIGN_FORMAT_VERSION", "LoadedDesign", "load_design", "save_design"]
 
-DESIGN_FORMAT_VERSION = 2
+DESIGN_FORMAT_VERSION = 3
 """Version of the saved-design format (incremented when keys are added): 2 added the G-scalings of D-G-K
-designs (``G_*`` arrays, ``g_scalings``) and the record of a problem's design function (``design``)."""
+designs (``G_*`` arrays, ``g_scalings``) and the record of a problem's design function (``design``); 3 the
+all-frequency certificate (``peak_mu_certified``, ``certificate``) and the bounds of the limit ω → ∞
+(``mu_upper_infinity``, ``mu_lower_infinity``, ``final_*_infinity``)."""
 
 _JSON = "design.json"
 _NPZ = "design.npz"
@@ -57,6 +59,7 @@ class LoadedDesign:
         D-G-K design (format ≥ 2) ``scalings.g_fit`` holds the fitted G-scalings (a ``GScaleFit``).
     status : Status
     peak_mu_upper, peak_mu_lower : float
+        Peak μ bounds of the final analysis, the limit ω → ∞ included (format ≥ 3).
     problem_name : str
     history : tuple of dict
         Per-iteration summaries (``IterationRecord.summary()``).
@@ -64,6 +67,11 @@ class LoadedDesign:
         The whole ``design.json``.
     arrays : mapping of str to ndarray
         Every array of ``design.npz``.
+    peak_mu_certified : float
+        The all-frequency certificate ‖D_L N D_R⁻¹‖∞ (``MusynResult.peak_mu_certified``); NaN for designs
+        saved before format 3 or without one.
+    mu_upper_infinity, mu_lower_infinity : float
+        μ bounds of N(j∞) (NaN before format 3).
     """
 
     plant: object
@@ -82,6 +90,9 @@ class LoadedDesign:
     history: tuple
     metadata: Mapping[str, object] = field(default_factory=dict)
     arrays: Mapping[str, np.ndarray] = field(default_factory=dict)
+    peak_mu_certified: float = float("nan")
+    mu_upper_infinity: float = float("nan")
+    mu_lower_infinity: float = float("nan")
 
     @property
     def controller_order(self) -> int:
@@ -151,7 +162,15 @@ def load_design(folder) -> LoadedDesign:
         mu_upper=arrays["mu_upper"], mu_lower=arrays["mu_lower"], scalings=scalings,
         status=Status(metadata["status"]), peak_mu_upper=float(metadata["peak_mu_upper"]),
         peak_mu_lower=float(metadata["peak_mu_lower"]), problem_name=metadata.get("problem", ""),
-        history=tuple(metadata.get("history", ())), metadata=metadata, arrays=arrays)
+        history=tuple(metadata.get("history", ())), metadata=metadata, arrays=arrays,
+        peak_mu_certified=_float_or_nan(metadata.get("peak_mu_certified")),
+        mu_upper_infinity=_float_or_nan(metadata.get("mu_upper_infinity")),
+        mu_lower_infinity=_float_or_nan(metadata.get("mu_lower_infinity")))
+
+
+def _float_or_nan(value) -> float:
+    """A JSON number, NaN for a missing key or null (older designs)."""
+    return float("nan") if value is None else float(value)
 
 
 # building the payload -----------------------------------------------------------------------------------
@@ -195,6 +214,15 @@ def _arrays(result) -> dict:
             value = getattr(final, attr, None)
             if value is not None:
                 arrays[key] = np.array(value, dtype=complex)
+        limit = (final.diagnostics or {}).get("infinity")
+        if limit is not None:
+            arrays["mu_upper_infinity"] = np.array(float(limit.peak_upper))
+            arrays["mu_lower_infinity"] = np.array(float(limit.peak_lower))
+            for key, attr in (("final_D_left_infinity", "D_left"), ("final_D_right_infinity", "D_right"),
+                              ("final_G_infinity", "G"), ("final_perturbation_infinity", "perturbation")):
+                value = getattr(limit, attr, None)
+                if value is not None:
+                    arrays[key] = np.array(value[0], dtype=complex)
     if result.scalings is not None:
         for name in _SCALING_NAMES:
             _put_system(arrays, f"D_{name}", getattr(result.scalings, name))
@@ -254,6 +282,7 @@ def _metadata(result) -> dict:
         extra["g_scalings"] = _g_metadata(scalings.g_fit)
     if result.diagnostics.get("design"):
         extra["design"] = _jsonable(dict(result.diagnostics["design"]))
+    infinity = dict(result.diagnostics.get("infinity") or {})
     return {
         "format": "mu_opt.design",
         "format_version": DESIGN_FORMAT_VERSION,
@@ -268,6 +297,11 @@ def _metadata(result) -> dict:
         "peak_mu_upper": _num(result.peak_mu_upper),
         "peak_mu_lower": _num(result.peak_mu_lower),
         "peak_frequency": _num(result.peak_frequency),
+        "peak_at_infinity": bool(np.isinf(result.peak_frequency)),
+        "peak_mu_certified": _num(getattr(result, "peak_mu_certified", float("nan"))),
+        "certificate": _jsonable(dict(result.diagnostics.get("certificate") or {})),
+        "mu_upper_infinity": _num(infinity.get("mu_upper", float("nan"))),
+        "mu_lower_infinity": _num(infinity.get("mu_lower", float("nan"))),
         "final_analysis": result.diagnostics.get("final_analysis", ""),
         "n_frequencies": int(np.size(result.omega)),
         "best_iteration": int(result.best_iteration),

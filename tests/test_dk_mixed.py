@@ -100,7 +100,7 @@ def test_g_scalings_round_trip_exactly(runs, tmp_path):
     omega = np.logspace(-2, 2, 9)
     np.testing.assert_array_equal(h.g_response(omega), g.g_response(omega))
     meta = json.loads((tmp_path / "design.json").read_text())
-    assert meta["g_scalings"]["orders"] == list(g.orders) and meta["format_version"] == 2
+    assert meta["g_scalings"]["orders"] == list(g.orders) and meta["format_version"] >= 2
     assert any(h["kind"] == "g_step" for h in meta["history"])
     text = (Path(__file__).resolve().parents[1] / "docs" / "design_format.md").read_text()
     for key in set(meta["arrays"]) | set(meta):

@@ -113,9 +113,22 @@ def reverify_design(folder) -> dict:
     certified = np.array([np.linalg.norm(Dl @ M @ np.linalg.inv(Dr), 2)
                           for Dl, M, Dr in zip(d["final_D_left"], N, d["final_D_right"])])
     complex_ok = bool(np.all(certified <= d["mu_upper"] * (1 + 1e-6)))
+    peak = np.max(d["mu_upper"])
+    infinity_ok = True
+    if "mu_upper_infinity" in d:   # format ≥ 3: the limit ω → ∞, N(j∞) = F_l(D_P, D_K)
+        DP, DK = d["P_D"], d["K_D"]
+        N_inf = DP[:nz, :nw] + DP[:nz, nw:] @ DK @ np.linalg.solve(np.eye(nm) - DP[nz:, nw:] @ DK, DP[nz:, :nw])
+        upper_inf = float(d["mu_upper_infinity"])
+        sigma_inf = np.linalg.norm(N_inf[sum(cols[:-1]):, sum(rows[:-1]):], 2)
+        scaled_inf = np.linalg.norm(d["final_D_left_infinity"] @ N_inf @ np.linalg.inv(d["final_D_right_infinity"]), 2)
+        infinity_ok = bool(sigma_inf <= upper_inf * (1 + 1e-6) and scaled_inf <= upper_inf * (1 + 1e-6)
+                           and float(d["mu_lower_infinity"]) <= upper_inf * (1 + 1e-9))
+        peak = max(peak, upper_inf)
     return {"stable": stable, "upper_ok": upper_ok, "lower_ok": lower_ok, "complex_certificate_ok": complex_ok,
-            "ordered": bool(np.all(d["mu_lower"] <= d["mu_upper"] * (1 + 1e-9))),
-            "peak_matches": bool(np.isclose(np.max(d["mu_upper"]), meta["peak_mu_upper"], rtol=0, atol=0))}
+            "infinity_ok": infinity_ok, "ordered": bool(np.all(d["mu_lower"] <= d["mu_upper"] * (1 + 1e-9))),
+            "peak_matches": bool(np.isclose(peak, meta["peak_mu_upper"], rtol=0, atol=0)),
+            "certificate_above_peak": meta.get("peak_mu_certified") is None
+            or meta["peak_mu_certified"] >= np.max(d["mu_lower"]) * (1 - 1e-9)}
 
 
 def test_design_reverifies_with_numpy_and_control_only(design):

@@ -67,7 +67,7 @@ def test_design_function_is_used_and_saved(tmp_path, fake_registered, capsys):
     assert meta["design"]["function"].endswith("zero_design") and meta["design"]["report"] == {"passed": True,
                                                                                              "note": "fake"}
     assert meta["design"]["keywords"] == {"gain": 0.0}          # `unknown` is not in the signature: dropped
-    assert meta["best_iteration"] == -1 and meta["history"] == [] and meta["format_version"] == 2
+    assert meta["best_iteration"] == -1 and meta["history"] == [] and meta["format_version"] >= 2
     assert design.controller_order == 0
     # K = 0: μ(ω) = |w1(jω)|, peak at the top of the grid (reference in the module docstring)
     omega_max = float(design.omega[-1])

@@ -31,7 +31,7 @@ from ..interconnect import lft_lower_response
 from .bounds import mussv
 from .result import MuBounds, concatenate
 
-__all__ = ["mu_sweep"]
+__all__ = ["high_frequency_limit", "mu_sweep"]
 
 
 def _discrete_grid(dt: float, *systems, n_points: int = 200) -> np.ndarray:
@@ -69,6 +69,24 @@ def _evaluator(system, controller, n_meas, n_con):
     if dt is not None:
         return (lambda w: discrete_frequency_response(system, w)), dt
     return (lambda w: frequency_response(system, w)), None
+
+
+def high_frequency_limit(system, controller=None, n_meas: int | None = None, n_con: int | None = None):
+    """N(j∞) of a proper continuous-time system, or of F_l(P, K) for a plant P and controller K, as a
+    one-matrix stack of shape (1, n_out, n_in): the feedthrough D (F_l(D_P, D_K) for a closed loop).
+
+    Raises
+    ------
+    ModelError
+        If I − D_P22 D_K is singular (the loop is not well posed at ω → ∞).
+    """
+    from ..systems import statespace_data
+
+    D = np.asarray(statespace_data(system)[3], dtype=float)[None]
+    if controller is None:
+        return D
+    DK = np.asarray(statespace_data(controller)[3], dtype=float)[None]
+    return lft_lower_response(D, DK, n_meas, n_con)
 
 
 def _bounds(M, blocks, n_jobs, warm_start=None, seed=0, **kw) -> MuBounds:
@@ -109,7 +127,7 @@ def _new_points(omega: np.ndarray, k: int) -> np.ndarray:
 def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas: int | None = None,
              n_con: int | None = None, refine: bool = True, rtol: float = 1e-3, max_refinements: int = 10,
              n_jobs: int = 1, method: str = "auto", solver: str = "CLARABEL", lower: bool = True,
-             rng: int = 0, **options) -> MuBounds:
+             rng: int = 0, infinity: bool = False, **options) -> MuBounds:
     """μ bounds of a system (or of F_l(P, K)) on a frequency grid, refined around the peak.
 
     Parameters
@@ -120,8 +138,10 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
         A discrete-time python-control system is evaluated at z = exp(jω·dt).
     blocks : BlockStructure or MATLAB block rows
     omega : array_like, shape (n_omega,), optional
-        Frequencies in rad/s (at most π/dt for discrete-time systems); ``default_grid`` of the system(s)
-        when omitted (for discrete time a log grid up to π/dt).
+        Frequencies in rad/s (at most π/dt for discrete-time systems). When omitted: for continuous time
+        ``default_grid(..., characteristic=True, dc=True)`` of the system(s), i.e. the dense log grid plus
+        ω = 0 (or the lowest frequency where all are finite) and every pole and zero magnitude however slow;
+        for discrete time a log grid up to π/dt.
     controller : system, optional
         Controller K from y to u; the closed loop F_l(P, K) is formed from P(jω), K(jω) per frequency.
     n_meas, n_con : int, optional
@@ -137,6 +157,11 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
     method, solver, lower : see ``mussv``
     rng : int
         Seed of the lower bound restarts.
+    infinity : bool
+        Also bound μ of the high-frequency limit N(j∞) (the feedthrough of N, or of F_l(P, K) from the
+        feedthroughs of P and K), returned as the one-matrix ``MuBounds`` ``diagnostics["infinity"]`` (omega
+        ``[inf]``); it is not merged into ``upper``/``peak_upper``, which stay those of the finite grid.
+        Continuous-time systems only (ignored for a precomputed response and for discrete time).
     **options
         Passed to ``mussv`` (``fast_options``, ``lower_options``, ``solver_options``).
 
@@ -181,7 +206,8 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
         evaluate, dt = _evaluator(system_or_response, controller, n_meas, n_con)
         if omega is None:
             systems = [system_or_response] + ([controller] if controller is not None else [])
-            omega = default_grid(*systems) if dt is None else _discrete_grid(dt, *systems)
+            omega = (default_grid(*systems, characteristic=True, dc=True) if dt is None
+                     else _discrete_grid(dt, *systems))
         omega = check_grid(omega)
         M = evaluate(omega)
     result = _with_omega(_bounds(M, blocks, n_jobs, seed=rng, **kw), omega)
@@ -194,7 +220,9 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
             w = result.omega
             k = result.peak_index
             bracket = (w[min(k + 1, w.size - 1)] - w[max(k - 1, 0)]) / max(w[k], 1e-300)
-            if round_ > 1 and bracket <= 2 * rtol and abs(result.peak_upper - prev_peak) <= rtol * prev_peak:
+            # a peak at ω = 0 has no relative bracket: it is located once the value settles
+            located = bracket <= 2 * rtol or w[k] == 0
+            if round_ > 1 and located and abs(result.peak_upper - prev_peak) <= rtol * prev_peak:
                 record["converged"] = True
                 break
             new = np.unique(_new_points(w, k))
@@ -226,6 +254,9 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
     diagnostics = dict(result.diagnostics)
     diagnostics["refinement"] = record
     diagnostics["dt"] = dt
+    if infinity and evaluate is not None and dt is None:
+        limit = high_frequency_limit(system_or_response, controller, n_meas, n_con)
+        diagnostics["infinity"] = _with_omega(_bounds(limit, blocks, 1, seed=rng, **kw), np.array([np.inf]))
     if isinstance(result.diagnostics.get("fast_params"), list) and isinstance(params, np.ndarray):
         diagnostics["fast_params"] = params
     from dataclasses import replace
