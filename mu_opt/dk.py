@@ -263,14 +263,17 @@ refinement adds one when the final analysis peaks at ω = 0 or ω → ∞ above 
 
 
 def _with_characteristic(P, omega, enabled):
-    """The grid with every pole and zero magnitude of P (``characteristic_frequencies``, however far outside
-    the grid) added as single points; returns (grid, added frequencies).
+    """The grid with the pole and zero magnitudes of P (``characteristic_frequencies``) that lie outside its
+    range, however far, added as single points; returns (grid, added frequencies).
 
     The dense part stays where it was: slow weight poles are single points, so they do not thin it (the reason
-    ``default_grid`` leaves them out of its range)."""
+    ``default_grid`` leaves them out of its range). Inside the range the dense grid resolves what a pole or zero
+    shapes, and the lightly damped poles get their half-power bands (``_with_resonances``); adding those points
+    too only perturbed the D-K path (the real-gain example of "D-G-K" below: 0.8488 instead of 0.8483)."""
     if not enabled:
         return omega, np.zeros(0)
-    added = _new_points(characteristic_frequencies(P), omega)
+    points = characteristic_frequencies(P)
+    added = _new_points(points[(points < omega[0]) | (points > omega[-1])], omega)
     return (np.union1d(omega, added) if added.size else omega), added
 
 

@@ -124,9 +124,9 @@ class MusynOptions:
         ``solver_failed`` with a message saying why, and the run returns the best design so far. None: no limit.
         Default 40.
     characteristic_frequencies : bool
-        Add to the synthesis grid, as single points, every pole and zero magnitude of P however slow or fast
-        (``mu_opt.characteristic_frequencies``: the weights' poles and zeros included); the dense part of the
-        grid stays where it is. The final analysis always adds ω = 0 (or the lowest frequency where P and K
+        Add to the synthesis grid, as single points, every pole and zero magnitude of P outside its range,
+        however slow or fast (``mu_opt.characteristic_frequencies``: the weights' poles and zeros included);
+        the dense part of the grid stays where it is. The final analysis always adds ω = 0 (or the lowest frequency where P and K
         are finite), the pole and zero magnitudes of P and the limit ω → ∞, whatever this option says; when
         it peaks at ω = 0 or ∞ above the synthesis-grid peak, a grid refinement (``max_grid_refinements``)
         adds a stand-in for that end to the synthesis grid (D-scales are fitted on log ω, so 0 and ∞

@@ -40,10 +40,7 @@ def axis3():
 
 
 def _options(**kw):
-    # characteristic_frequencies off: P's pole magnitudes (the mode's 0.03 rad/s among them) would put the mode
-    # on the synthesis grid, and these tests need a grid that misses it
-    return mu_opt.MusynOptions(**({"omega_points": 25, "max_iterations": 4, "characteristic_frequencies": False}
-                                  | kw))
+    return mu_opt.MusynOptions(**({"omega_points": 25, "max_iterations": 4} | kw))
 
 
 @pytest.fixture(scope="module")
