@@ -35,7 +35,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .dk_result import MusynResult
-from .exceptions import ModelError, NotStabilizableError
+from .exceptions import ModelError, MuOptError, NotStabilizableError
 from .status import Status
 
 __all__ = ["design_from_output", "problem_design_function", "run_design_function"]
@@ -221,8 +221,11 @@ def design_from_output(problem, output, *, function_name: str = "", options=None
     t_final = time.perf_counter() - t0
     # no record's scalings belong to this controller: the certificate fits D-scales to the final analysis
     t0 = time.perf_counter()
-    certificate, bounds = certify(analysed.plant, K, analysed.n_meas, analysed.n_con, analysed.blocks, bounds,
-                                  options)
+    try:
+        certificate, bounds = certify(analysed.plant, K, analysed.n_meas, analysed.n_con, analysed.blocks, bounds,
+                                      options)
+    except (MuOptError, np.linalg.LinAlgError) as exc:   # the design stands; only its certificate is missing
+        certificate = {"value": float("nan"), "frequency": float("nan"), "source": f"failed: {exc}"}
     t_certificate = time.perf_counter() - t0
     omega = np.asarray(bounds.omega, dtype=float)
     upper, lower = np.asarray(bounds.upper, dtype=float), np.asarray(bounds.lower, dtype=float)

@@ -121,7 +121,7 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
                     ", ".join(f"{w:.4g}" for w in resonances))
     omega, characteristic = _with_characteristic(P, omega, options.characteristic_frequencies)
     if characteristic.size:
-        logger.info("synthesis grid: %d pole/zero magnitudes of P and end stand-ins added (%s rad/s)",
+        logger.info("synthesis grid: %d pole/zero magnitudes of P outside its range added (%s rad/s)",
                     characteristic.size, ", ".join(f"{w:.4g}" for w in characteristic))
     scalings, controller0 = _initial_data(initial, P, n_meas, n_con)
     deadline = None if options.time_limit is None else t_start + options.time_limit
@@ -1116,6 +1116,9 @@ def _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, 
     except KeyboardInterrupt:
         status, message = Status.INTERRUPTED, "interrupted during the all-frequency certificate"
         certificate = {"value": float("nan"), "frequency": float("nan"), "source": "interrupted"}
+    except (MuOptError, np.linalg.LinAlgError) as exc:   # the design stands; only its certificate is missing
+        logger.warning("all-frequency certificate failed (%s)", exc)
+        certificate = {"value": float("nan"), "frequency": float("nan"), "source": f"failed: {exc}"}
     timings["certificate"] = time.perf_counter() - t
     peak, peak_frequency, peak_lower, f_omega, f_upper, f_lower = _peaks(final, best)
     timings["total"] = time.perf_counter() - t_start
