@@ -282,7 +282,7 @@ def profile_costs(data: dict, tolerance: float) -> tuple[dict, dict]:
     times = {}
     for m in methods:
         wall = np.array([float(rows.get((p, m), {}).get("time") or np.inf) for p in problems])
-        times[m] = np.where(gammas[m] <= best * (1 + tolerance), wall, np.inf)
+        times[m] = np.where(np.isfinite(gammas[m]) & (gammas[m] <= best * (1 + tolerance)), wall, np.inf)
     return gammas, times
 
 
@@ -364,7 +364,7 @@ def _summary_lines(data: dict, tolerance: float) -> list[str]:
         diffs = [d for r in method_rows if (d := _relative(r.get("gamma_verified"), r.get("gamma_ab13dd"))) is not None]
         lines.append("| " + " | ".join([
             m, str(len(method_rows)), str(int(np.sum(np.isfinite(gammas[m])))),
-            str(int(np.sum(gammas[m] <= best * 1.01))), str(int(np.sum(np.isfinite(times[m]) & (times[m] <= fastest)))),
+            str(int(np.sum(np.isfinite(gammas[m]) & (gammas[m] <= best * 1.01)))), str(int(np.sum(np.isfinite(times[m]) & (times[m] <= fastest)))),
             str(statuses.count("error")), str(statuses.count("timeout")), str(statuses.count("crash")),
             f"{np.median(solved_times):.3g}" if solved_times else "—", str(exceeded),
             f"{max(diffs):.1e}" if diffs else "—"]) + " |")
