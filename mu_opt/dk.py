@@ -1110,7 +1110,8 @@ def _finish(P, n_meas, n_con, blocks, omega, options, history, status, message, 
     t = time.perf_counter()
     try:
         certificate, final = certify(P, controller, n_meas, n_con, blocks, final, options,
-                                     [best.scalings, best.next_scalings], grid_peak=best.peak_mu_complex,
+                                     [best.scalings, best.next_scalings],
+                                     grid_peak=best.peak_mu_complex if controller is best.controller else np.nan,
                                      kstep_gamma=best.gamma if best.kind == "dk" and controller is best.controller
                                      else None)
     except KeyboardInterrupt:
@@ -1271,8 +1272,8 @@ def certify(P, K, n_meas, n_con, blocks, final, options, scalings=(), *, grid_pe
         if scaling is not None:
             candidates[label] = _scaled_loop_norm(P, K, n_meas, n_con, scaling)
     complex_blocks = blocks.complexified()
-    complex_bounds, at_infinity = _complex_reference(P, K, n_meas, n_con, blocks, final, options, grid_peak)
-    reference = _reference_peak(complex_bounds, at_infinity)
+    complex_bounds, at_infinity, complete = _complex_reference(P, K, n_meas, n_con, blocks, final, options)
+    reference = _reference_peak(complex_bounds, at_infinity, grid_peak)
     tolerance = 1.0 + max(options.fit_tolerance, 1e-6)
     refined, fitted = [], False
 
@@ -1284,14 +1285,20 @@ def certify(P, K, n_meas, n_con, blocks, final, options, scalings=(), *, grid_pe
     if final is not None and value > reference * tolerance and np.isfinite(where):
         final, complex_bounds, refined = _refine_at(P, K, n_meas, n_con, blocks, final, complex_bounds, where,
                                                     options)
-        reference = _reference_peak(complex_bounds, at_infinity)
-    if final is not None and value > reference * tolerance and complex_bounds is not None:
+        reference = _reference_peak(complex_bounds, at_infinity, grid_peak)
+    if final is not None and value > reference * tolerance and not complete:
+        # with real blocks the complex μ was bounded at a few points only (cheap); now on the whole final grid
+        omega = np.asarray(final.omega, dtype=float)
+        whole = _guarded_upper(closed_loop_response(P, K, omega, n_meas, n_con), complex_blocks, omega, options)
+        complex_bounds, complete = (whole, True) if whole is not None else (complex_bounds, False)
+        reference = _reference_peak(complex_bounds, at_infinity, grid_peak)
+    if final is not None and value > reference * tolerance and complete:
         fit = _fit_to_final(P, K, n_meas, n_con, complex_blocks, complex_bounds, options)
         if fit is not None:
             candidates["D-scales fitted to the final analysis"] = _scaled_loop_norm(P, K, n_meas, n_con, fit)
             fitted = True
             label, value, where = best()
-    within = bool(value <= reference * tolerance)
+    within = not bool(value > reference * tolerance)   # NaN reference: nothing to compare with
     note = ""
     if not within:
         note = (f"certified peak mu {value:.5g} (H-infinity norm of the D-scaled closed loop, all frequencies, "
@@ -1325,27 +1332,66 @@ def _scaled_loop_norm(P, K, n_meas, n_con, scalings):
     return float(norm), float(where)
 
 
-def _complex_reference(P, K, n_meas, n_con, blocks, final, options, grid_peak):
-    """(complex-μ bounds on the final grid or None, complex-μ upper bound at ω → ∞); for structures without
-    real blocks the final analysis itself."""
+def _complex_reference(P, K, n_meas, n_con, blocks, final, options):
+    """The complex-μ bounds the certificate is first compared with: (bounds or None, complex-μ upper bound at
+    ω → ∞, whether the bounds cover the whole final grid).
+
+    Without real blocks that is the final analysis itself. With real blocks the complex μ is bounded only at the
+    final analysis's mixed-μ peak, its first point (ω = 0 or its stand-in) and P's pole and zero magnitudes —
+    cheap; ``certify`` bounds it on the whole grid only when the certificate is not within tolerance of that
+    (on ``three_rrr_physical`` the whole 440-point grid costs ~5 s, as much as the mixed analysis)."""
     if final is None:
-        return None, float(grid_peak)
+        return None, float("nan"), False
     limit = final.diagnostics.get("infinity")
     if not blocks.has_real:
-        return final, (float(limit.peak_upper) if limit is not None else 0.0)
-    from .mu import mussv
+        return final, (float(limit.peak_upper) if limit is not None else 0.0), True
     from .mu.sweep import high_frequency_limit
 
+    complex_blocks = blocks.complexified()
     omega = np.asarray(final.omega, dtype=float)
-    N = closed_loop_response(P, K, omega, n_meas, n_con)
-    complex_bounds = dataclasses.replace(_dstep(N, blocks.complexified(), omega, options), omega=omega)
-    at_infinity = mussv(high_frequency_limit(P, K, n_meas, n_con), blocks.complexified(), lower=False)
-    return complex_bounds, float(at_infinity.peak_upper)
+    chosen = np.isin(omega, characteristic_frequencies(P))
+    chosen[[0, int(final.peak_index)]] = True
+    points = omega[chosen]
+    bounds = _guarded_upper(closed_loop_response(P, K, points, n_meas, n_con), complex_blocks, points, options)
+    at_infinity = _guarded_upper(high_frequency_limit(P, K, n_meas, n_con), complex_blocks, np.array([np.inf]),
+                                 options)
+    return bounds, (0.0 if at_infinity is None else float(at_infinity.peak_upper)), False
 
 
-def _reference_peak(complex_bounds, at_infinity):
-    """The complex-μ peak the certificate is compared with (ω → ∞ included)."""
-    return at_infinity if complex_bounds is None else max(float(complex_bounds.peak_upper), at_infinity)
+def _reference_peak(complex_bounds, at_infinity, grid_peak):
+    """The complex-μ peak the certificate is compared with: the largest of the bounds computed (ω → ∞
+    included) and the synthesis-grid complex peak of the same controller (``grid_peak``, NaN if none)."""
+    values = [at_infinity, grid_peak] + ([] if complex_bounds is None else [float(complex_bounds.peak_upper)])
+    values = [v for v in values if np.isfinite(v)]
+    return max(values) if values else float("nan")
+
+
+def _guarded_upper(M, blocks, omega, options):
+    """Upper bounds (no lower bound, which the comparison does not need) of the stack ``M`` on ``omega``,
+    leaving out the matrices where the μ engine breaks down: the batch is halved until the failing matrices are
+    isolated (the fast bound's BFGS hit "eigenvalues did not converge" on the real matrix N(0) of
+    ``three_rrr_physical``'s complexified structure, and its LMI fallback on the whole 440-point grid took
+    40 s). Returns the ``MuBounds`` of the rest, with ``omega`` set, or None when none could be bounded."""
+    from .mu import mussv
+    from .mu.result import concatenate
+
+    def bound(index):
+        try:
+            return [dataclasses.replace(mussv(M[index], blocks, method=options.dstep_method, lower=False,
+                                              solver=options.dstep_solver or "CLARABEL", rng=options.seed),
+                                        omega=omega[index])]
+        except (np.linalg.LinAlgError, FloatingPointError, SolverError) as exc:
+            if index.size == 1:
+                logger.info("complex mu bound at %.4g rad/s failed (%s); left out of the reference", omega[index[0]],
+                            exc)
+                return []
+            half = index.size // 2
+            return bound(index[:half]) + bound(index[half:])
+
+    parts = bound(np.arange(M.shape[0]))
+    if not parts:
+        return None
+    return parts[0] if len(parts) == 1 else concatenate(parts)
 
 
 _CERTIFICATE_SPREAD = 1e-3
@@ -1377,11 +1423,12 @@ def _refine_at(P, K, n_meas, n_con, blocks, final, complex_bounds, where, option
 
     added = np.asarray(extra.omega, dtype=float)
     final = merged(final, extra)
-    if complex_bounds is not None and blocks.has_real:
-        N = closed_loop_response(P, K, added, n_meas, n_con)
-        more = dataclasses.replace(_dstep(N, blocks.complexified(), added, options), omega=added)
-        complex_bounds = merged(complex_bounds, more)
-    elif complex_bounds is not None:
+    if blocks.has_real:
+        more = _guarded_upper(closed_loop_response(P, K, added, n_meas, n_con), blocks.complexified(), added,
+                              options)
+        complex_bounds = more if complex_bounds is None else complex_bounds if more is None else merged(
+            complex_bounds, more)
+    else:
         complex_bounds = final
     return final, complex_bounds, added.tolist()
 
