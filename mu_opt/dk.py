@@ -119,7 +119,8 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
     if resonances.size:
         logger.info("synthesis grid: %d lightly damped plant-pole frequencies added (%s rad/s)", resonances.size,
                     ", ".join(f"{w:.4g}" for w in resonances))
-    omega, characteristic = _with_characteristic(P, omega, options.characteristic_frequencies)
+    enabled = options.characteristic_frequencies
+    omega, characteristic = _with_characteristic(P, omega, options.omega is None if enabled is None else enabled)
     if characteristic.size:
         logger.info("synthesis grid: %d pole/zero magnitudes of P outside its range added (%s rad/s)",
                     characteristic.size, ", ".join(f"{w:.4g}" for w in characteristic))

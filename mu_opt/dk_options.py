@@ -123,14 +123,18 @@ class MusynOptions:
         (the Riccati method still runs); if no method is left, the iteration's record has status
         ``solver_failed`` with a message saying why, and the run returns the best design so far. None: no limit.
         Default 40.
-    characteristic_frequencies : bool
+    characteristic_frequencies : bool or None
         Add to the synthesis grid, as single points, every pole and zero magnitude of P outside its range,
         however slow or fast (``mu_opt.characteristic_frequencies``: the weights' poles and zeros included);
-        the dense part of the grid stays where it is. The final analysis always adds ω = 0 (or the lowest frequency where P and K
-        are finite), the pole and zero magnitudes of P and the limit ω → ∞, whatever this option says; when
-        it peaks at ω = 0 or ∞ above the synthesis-grid peak, a grid refinement (``max_grid_refinements``)
-        adds a stand-in for that end to the synthesis grid (D-scales are fitted on log ω, so 0 and ∞
-        themselves cannot be grid points): 1e-2 times its lowest point, 1e2 times its highest. Default True.
+        the dense part of the grid stays where it is. None (default): on for the automatic grid
+        (``omega=None``), off for a given one (``omega``, or the problem's grid in ``musyn_problem``), which
+        is used as given. On the S&P distillation problem's grid (1e-3…1e3 rad/s) the extra point at its
+        weight's 1e-6 rad/s pole changed the D-K path: 150 iterations ended at 0.9722 instead of 0.9704 (and
+        at 0.9636 with every pole and zero added): path noise, not a gain. Whatever this option says, the final
+        analysis adds ω = 0 (or the lowest frequency where P and K are finite), the pole and zero magnitudes of
+        P and the limit ω → ∞, and when it peaks there above the synthesis-grid peak by more than
+        ``fit_tolerance``, a grid refinement (``max_grid_refinements``) adds those frequencies — for ω = 0 and
+        ∞ a stand-in, 1e-2 times the lowest or 1e2 times the highest point, since D-scales are fitted on log ω.
     """
 
     omega: object = None
@@ -163,7 +167,7 @@ class MusynOptions:
     max_grid_refinements: int = 2
     max_scaled_order: int | None = 60
     max_lmi_order: int | None = 40
-    characteristic_frequencies: bool = True
+    characteristic_frequencies: bool | None = None
 
     def __post_init__(self) -> None:
         if self.omega is not None:
@@ -215,7 +219,11 @@ class MusynOptions:
             value = getattr(self, name)
             if value is not None and not isinstance(value, str):
                 raise OptionsError(f"MusynOptions.{name} must be a solver name or None, found {value!r}")
-        for name in ("mixed", "verbose", "final_analysis", "reduce", "characteristic_frequencies"):
+        if self.characteristic_frequencies is not None and not isinstance(self.characteristic_frequencies,
+                                                                          (bool, np.bool_)):
+            raise OptionsError(f"MusynOptions.characteristic_frequencies must be True, False or None, found "
+                               f"{self.characteristic_frequencies!r}")
+        for name in ("mixed", "verbose", "final_analysis", "reduce"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise OptionsError(f"MusynOptions.{name} must be True or False, found {getattr(self, name)!r}")
         if self.callback is not None and not callable(self.callback):
