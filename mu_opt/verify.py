@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .exceptions import DimensionError
+from .exceptions import DimensionError, ModelError
 from .frequency import frequency_response
 from .interconnect import lft_lower_response, lower_lft
 from .status import Status
@@ -216,6 +216,57 @@ def _zoom(sigma, omega, values, best, best_omega, rounds, points):
     return best, best_omega
 
 
+_AXIS_POLE_TOLERANCE = 1e-6
+"""A pole λ of P or K with |Re λ| ≤ this × max(1, |λ|) counts as on the imaginary axis (integrators, undamped
+modes): the open-loop responses are not finite near its frequency."""
+
+_AXIS_NEIGHBOURHOOD = 1e-3
+"""Relative distance to an imaginary-axis pole frequency within which σ̄ is taken from the closed loop."""
+
+
+def _axis_frequencies(*matrices) -> np.ndarray:
+    """Frequencies |Im λ| of the eigenvalues on (or numerically at) the imaginary axis of the given A matrices."""
+    ev = np.concatenate([np.linalg.eigvals(A) for A in matrices if A.size] or [np.zeros(0, dtype=complex)])
+    on_axis = np.abs(ev.real) <= _AXIS_POLE_TOLERANCE * np.maximum(1.0, np.abs(ev))
+    return np.unique(np.abs(ev[on_axis].imag))
+
+
+def _closed_loop_sigma(P_data, K_data, closed_data, n_meas, n_con):
+    """σ̄(F_l(P, K)(jω)) as a function of ω.
+
+    Evaluated from P(jω) and K(jω) (accurate where a near-integrator weight makes the closed-loop realization
+    ill-conditioned), except near the frequency of an open-loop pole on the imaginary axis, where P(jω) or
+    K(jω) is not finite, and where I − P22 K is singular: there the stable closed loop's own state-space
+    realization is evaluated, which is finite at every real ω."""
+    axis = _axis_frequencies(P_data[0], K_data[0])
+
+    def from_closed_loop(omega):
+        return np.linalg.norm(frequency_response(closed_data, omega), ord=2, axis=(1, 2))
+
+    def from_parts(omega):
+        try:
+            response = lft_lower_response(frequency_response(P_data, omega), frequency_response(K_data, omega),
+                                          n_meas, n_con)
+        except ModelError:
+            return from_closed_loop(omega)
+        return np.linalg.norm(response, ord=2, axis=(1, 2))
+
+    def sigma(omega):
+        omega = np.asarray(omega, dtype=float)
+        if axis.size == 0:
+            return from_parts(omega)
+        distance = np.abs(omega[:, None] - axis[None, :]) <= _AXIS_NEIGHBOURHOOD * np.maximum(axis, 1e-3)
+        near = distance.any(axis=1)
+        values = np.empty(omega.shape)
+        if near.any():
+            values[near] = from_closed_loop(omega[near])
+        if (~near).any():
+            values[~near] = from_parts(omega[~near])
+        return values
+
+    return sigma
+
+
 def _closed_loop_estimate(P, K, n_meas, n_con, tol, closed=None, closed_poles=None) -> NormEstimate:
     """‖F_l(P, K)‖∞ in two steps: σ̄ from P(jω), K(jω) on a coarse grid (ω = 0, the lightly damped pole
     frequencies, 120 log-spaced points, one zoom around the largest value) starts the level-set iteration of
@@ -235,10 +286,7 @@ def _closed_loop_estimate(P, K, n_meas, n_con, tol, closed=None, closed_poles=No
     lo = (mags.min() if mags.size else 1.0) / 100
     hi = (mags.max() if mags.size else 1.0) * 100
 
-    def sigma(omega):
-        response = lft_lower_response(frequency_response(P_data, omega), frequency_response(K_data, omega),
-                                      n_meas, n_con)
-        return np.linalg.norm(response, ord=2, axis=(1, 2))
+    sigma = _closed_loop_sigma(P_data, K_data, (Acl, Bcl, Ccl, Dcl), n_meas, n_con)
 
     d_inf = float(np.linalg.norm(Dcl, 2)) if Dcl.size else 0.0
     resonant = np.abs(ev.imag[(ev.imag > 0) & (np.abs(ev.real) < ev.imag)])

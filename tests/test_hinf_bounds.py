@@ -6,6 +6,7 @@ bracket [γ_lower, γ_upper] of relative width 1e-3) on random plants where its 
 """
 
 import dataclasses
+import warnings
 
 import control
 import numpy as np
@@ -242,13 +243,30 @@ def test_stalled_claim_met_by_its_own_controller_is_caught_by_the_regularized_ri
         assert result.status is mu_opt.Status.INACCURATE
 
 
-def test_regularized_riccati_test_does_not_dispute_a_correct_claim():
-    """The unpatched LMI optimum on the singular plant: the regularized test below it is infeasible, no probes."""
-    result = hinfsyn(singular_random_plant(), 1, 1)
-    regularized = result.diagnostics["bounds"]["regularized_riccati"]
-    assert regularized["applicable"] and not regularized["feasible"]
-    assert result.diagnostics["bounds"]["evidence"] == []
-    assert "refinement" not in result.diagnostics["bounds"]
+def test_singular_plant_reaches_the_regularized_riccati_level():
+    """D12 = 0: the LMI route only. Reference: the central controller of the ε-regularized plant (Riccati, an
+    independent route), verified on the original plant, achieves a level above γ_opt. The LMI answer must be
+    a verified, stabilizing controller within 2 % of it (backoff 1.01 and the regularization), whatever the
+    solver's path (its first solve ends "solved" or "inaccurate" depending on rounding), and a SUCCESS status
+    only with a closed bracket."""
+    P = singular_random_plant()
+    epsilon = 1e-3
+    C = np.vstack([P.C[:2], np.zeros((1, P.nstates)), P.C[2:]])
+    D = np.vstack([P.D[:2], [[0.0, 0.0, epsilon]], P.D[2:]])  # extra output ε·u
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        reference = hinfsyn(control.ss(P.A, P.B, C, D), 1, 1, method="riccati")
+        result = hinfsyn(P, 1, 1)
+    ref_check = mu_opt.verify_controller(P, reference.controller, 1, 1)
+    assert ref_check.stable
+    assert result.controller is not None and result.status in (mu_opt.Status.SUCCESS, mu_opt.Status.INACCURATE)
+    check = mu_opt.verify_controller(P, result.controller, 1, 1)
+    assert check.stable and check.norm == pytest.approx(result.gamma, rel=1e-6)
+    assert result.gamma <= 1.02 * ref_check.norm
+    assert result.diagnostics["bounds"]["regularized_riccati"]["applicable"]
+    if result.status is mu_opt.Status.SUCCESS and "refinement" in result.diagnostics["bounds"]:
+        lo, hi = result.diagnostics["bounds"]["refinement"]["bracket"]
+        assert hi <= lo * 1.01
 
 
 def test_stalled_claim_with_failing_probes_is_inaccurate_by_the_regularized_riccati_level(monkeypatch):

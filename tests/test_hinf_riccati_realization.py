@@ -12,6 +12,7 @@ B_given, C_given`` the realization as dk received it (same transfer function). M
 (bracket [1.0210, 1.0217], from the Schur realization).
 """
 
+import warnings
 from pathlib import Path
 
 import control
@@ -68,19 +69,32 @@ def test_retries_are_recorded_with_their_realization(plants):
     assert first["achieved"] < first["gamma_lower"]  # the contradiction that triggered the retries
 
 
-def test_contradiction_everywhere_gives_inaccurate(plants, monkeypatch):
-    # with the Schur retry disabled (identity) every realization's answer is contradicted on this plant
-    # (as passed: verified 1.3396 below its infeasible level 1.6372; diagonal: 1.4586 below 2.5181)
+def test_status_says_whether_the_kept_answer_contradicts_itself(plants, monkeypatch):
+    """With the Schur retry disabled (identity), whether the remaining realizations' answers contradict their
+    own controllers depends on rounding (on one CPU all of them did: as passed verified 1.3396 below its
+    infeasible level 1.6372, diagonal 1.4586 below 2.5181; on an AMD EPYC the as-passed one did not). What must
+    hold either way: γ is the lowest verified norm of the attempts; the status is INACCURATE when the kept answer
+    is contradicted (its verified norm below a level its γ-iteration called infeasible), else the independent
+    check's status."""
     systems, n_meas, n_con = plants
     monkeypatch.setattr(synthesis, "schur_states", lambda parts: parts)
-    with pytest.warns(RuntimeWarning, match="INACCURATE"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         result = hinfsyn(systems["balanced"], n_meas, n_con, method="riccati")
-    assert result.status is Status.INACCURATE
-    achieved = [a["achieved"] for a in result.diagnostics["attempts"] if a.get("stable")]
-    assert result.gamma == pytest.approx(min(achieved), rel=1e-12)
-    assert result.gamma_optimal == pytest.approx(result.gamma, rel=1e-12)
+    stable = [a for a in result.diagnostics["attempts"] if a.get("stable")]
+    assert result.gamma == pytest.approx(min(a["achieved"] for a in stable), rel=1e-12)
+    kept = min(stable, key=lambda a: a["achieved"])
+    tol = synthesis.HinfOptions().gamma_tolerance
+    contradicted = kept["achieved"] < kept["gamma_lower"] * (1 - tol)
+    if contradicted:
+        assert result.status is Status.INACCURATE
+        assert result.gamma_optimal == pytest.approx(result.gamma, rel=1e-12)
+        assert any("INACCURATE" in note for note in result.diagnostics["warnings"])
+    else:  # then the status is the independent check's (INACCURATE when the norm misses the claim)
+        assert result.status is result.diagnostics["check"].status
     assert result.diagnostics["gamma_lower"] <= result.gamma
-    assert any("INACCURATE" in note for note in result.diagnostics["warnings"])
+    check = verify_controller(systems["balanced"], result.controller, n_meas, n_con)
+    assert check.stable and check.norm == pytest.approx(result.gamma, rel=1e-3)
 
 
 def _random_partition(seed, n=5):

@@ -42,6 +42,7 @@ from .transforms import (
     regularize,
     remove_d22,
     restore_d22,
+    scale_performance,
     schur_states,
 )
 
@@ -242,6 +243,54 @@ def _verify_attempt(attempt: _Attempt, plant, n_meas, n_con, D22, options: HinfO
                                   tol=options.verify_tolerance)
     record.update(achieved=check.norm, stable=check.stable, check_status=str(check.status))
     return (attempt, controller, check, [str(w.message) for w in caught]), record
+
+
+_LMI_RETRIES = (("Schur", "full"), ("Schur", "split"), ("balanced", "split"), ("Schur", "elimination"))
+"""Realization and LMI form of each retry of the LMI method, in order (see ``_retry_lmi``)."""
+
+
+def _performance_scale(attempts: list[dict], first_lmi, lower_value: float) -> float:
+    """The γ the retries normalize to: the best verified norm so far, else the first LMI's γ_opt, else the
+    Parrott lower bound, else 1."""
+    for value in (_best_verified(attempts), getattr(first_lmi, "gamma_optimal", np.nan), lower_value):
+        if np.isfinite(value) and value > 0:
+            return float(value)
+    return 1.0
+
+
+def _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOptions, deadline: float,
+               attempts: list[dict], notes: list[str], scale: float):
+    """The LMI method again on other realizations and forms, with the performance outputs normalized to γ ≈ 1.
+
+    Used when the first LMI answer is not a verified success. Which of the interior-point stops "solved",
+    "inaccurate" or "failed" occurs on an ill-conditioned LMI (X∞ growing without bound as γ → γ_opt, lightly
+    damped or near-integrator modes) depends on rounding: the same plant in random orthogonal state coordinates
+    failed in 2 of 10 realizations (S&P Example 2.11). The real Schur form followed by diagonal balancing is a
+    realization fixed by A itself (so the same in any starting coordinates); ``scale_performance`` puts γ_opt
+    near 1. Each retry's controller is verified on the original plant; the retries stop at the first verified
+    success (``_LMI_RETRIES`` bounds them, and the deadline). Returns the list of (attempt, candidate) tried.
+    """
+    schur = None
+    tried = []
+    for label, form in _LMI_RETRIES:
+        if time.monotonic() > deadline:
+            break
+        if label == "Schur" and schur is None:
+            schur = balance_states(schur_states(unbalanced))
+        parts = scale_performance(schur if label == "Schur" else shifted, scale)
+        attempt = _run_lmi(parts, dataclasses.replace(options, lmi_form=form), deadline)
+        attempt.gamma_solver *= scale
+        attempt.gamma_optimal *= scale
+        attempt.info.update(realization=label, performance_scale=scale)
+        candidate, record = _verify_attempt(attempt, plant, n_meas, n_con, D22, options)
+        record.update(backoff=f"retry: {label} realization, {form} form, outputs z/{scale:.3g}")
+        attempts.append(record)
+        tried.append((attempt, candidate))
+        if candidate is not None and candidate[2].meets_claim and attempt.status is Status.SUCCESS:
+            notes.append(f"lmi: retry on the {label} realization ({form} form, z/{scale:.3g}) verified "
+                         f"{candidate[2].norm:.6g}")
+            break
+    return tried
 
 
 _MAX_PROBES = 9
@@ -582,12 +631,24 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                 break
         if chosen is not None and chosen[2].meets_claim:
             break
+    if first_lmi is not None and first_lmi.status is not Status.TIME_LIMIT and (
+            chosen is None or chosen[0].method == "lmi" and not (
+                chosen[2].meets_claim and chosen[0].status is Status.SUCCESS)):
+        scale = _performance_scale(attempts, first_lmi, lower.value)
+        for attempt, candidate in _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
+                                             attempts, notes, scale):
+            last = attempt
+            if candidate is not None and candidate[2].stable and (
+                    chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9)):
+                chosen = candidate
+                first_lmi = attempt
     chosen, bounds, unresolved = _cross_check(first_lmi, riccati_attempt, chosen, lower, assumptions, shifted, plant,
                                               n_meas, n_con, D22, options, deadline, attempts, notes)
     diagnostics = {"method": None, "attempts": attempts, "assumptions": assumptions.describe() or "all hold",
                    "fallback": None, "warnings": notes, "bounds": bounds}
     if chosen is None:
-        status = last.status if last is not None and last.status is not Status.SUCCESS else Status.SOLVER_FAILED
+        status = last.status if last is not None and last.status not in (Status.SUCCESS, Status.INACCURATE) \
+            else Status.SOLVER_FAILED
         diagnostics.update(method=last.method if last else None, timings={"total": time.perf_counter() - t_start})
         logger.info("hinfsyn: no controller (%s)", status)
         return HinfResult(None, np.inf, float(last.gamma_solver) if last else np.nan,

@@ -169,3 +169,16 @@ def regularize(parts: PlantPartition, epsilon: float, d12: bool, d21: bool) -> P
         D11 = np.hstack([D11, np.zeros((D11.shape[0], p2))])
         D21 = np.hstack([D21, epsilon * np.eye(p2)])
     return PlantPartition(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, D12=D12, D21=D21, D22=D22)
+
+
+def scale_performance(parts: PlantPartition, scale: float) -> PlantPartition:
+    """The plant with its performance outputs divided by ``scale`` (C1, D11, D12 ← ·/scale).
+
+    ‖F_l(P_s, K)‖∞ = ‖F_l(P, K)‖∞ / scale for every K, so the same controllers solve both problems and γ is
+    mapped back by multiplying with ``scale``. With ``scale`` near γ_opt the LMIs are posed at γ ≈ 1, where
+    the solvers' absolute tolerances mean the same as their relative ones (COMPleib's γ_opt range from
+    1e-5 to 1e6).
+    """
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"scale must be positive and finite, found {scale}")
+    return replace(parts, C1=parts.C1 / scale, D11=parts.D11 / scale, D12=parts.D12 / scale)
