@@ -37,7 +37,9 @@ class HinfResult:
         own controller on every realization tried (the reported ``gamma`` is still the achieved one);
         ``INFEASIBLE``, ``SOLVER_FAILED`` or ``TIME_LIMIT`` without a controller.
     diagnostics : mapping
-        ``method``, ``solver``, ``iterations``, ``gamma_lower``/``gamma_upper`` bracket, ``cond_X``,
+        ``method`` (the method whose controller is returned: the lowest verified norm of those tried),
+        ``methods_tried`` (method → lowest verified norm of its stabilizing controllers), ``solver``,
+        ``iterations``, ``gamma_lower``/``gamma_upper`` bracket, ``cond_X``,
         ``cond_Y``, ``timings`` (seconds per step), ``warnings`` (list of str), ``fallback`` (why another
         method ran), ``check`` (the ``ControllerCheck``), ``bounds`` (Parrott lower bound, cross-check
         evidence and disagreements, probe record; see docs/hinf.md).

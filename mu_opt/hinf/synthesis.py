@@ -126,6 +126,14 @@ def _contradicted(attempt: _Attempt, candidate, tolerance: float, lower_bound: f
     return bool(tested and candidate[2].norm < lower * (1 - tolerance))
 
 
+def _settled(attempt: _Attempt, candidate, tolerance: float, lower_bound: float) -> bool:
+    """No reason to try another realization: the answer is not contradicted and its controller (if any) meets
+    its claim. A controller missing its claim is what rounding does on an ill-conditioned realization (the
+    D-scaled distillation plant below: 1.146 against a claim of 1.044 with OPENBLAS_CORETYPE=Sandybridge)."""
+    return not _contradicted(attempt, candidate, tolerance, lower_bound) and (
+        candidate is None or not candidate[2].stable or candidate[2].meets_claim)
+
+
 def _riccati_realizations(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOptions, deadline: float,
                           notes: list[str], assumptions, lower_bound: float):
     """The Riccati attempt on the balanced plant and, only when its answer contradicts itself, on others.
@@ -165,7 +173,7 @@ def _riccati_realizations(shifted, unbalanced, plant, n_meas, n_con, D22, option
                 best[1] is None or not best[1][2].stable or candidate[2].norm < best[1][2].norm)):
             best = (attempt, candidate, label)
         if not _contradicted(attempt, candidate, tol, lower_bound):
-            if not _contradicted(best[0], best[1], tol, lower_bound):
+            if _settled(*best[:2], tol, lower_bound):
                 break
             continue
         claimed = attempt.info["gamma_lower"]
@@ -644,7 +652,12 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                 first_lmi = attempt
     chosen, bounds, unresolved = _cross_check(first_lmi, riccati_attempt, chosen, lower, assumptions, shifted, plant,
                                               n_meas, n_con, D22, options, deadline, attempts, notes)
-    diagnostics = {"method": None, "attempts": attempts, "assumptions": assumptions.describe() or "all hold",
+    tried = {}
+    for record in attempts:
+        if record.get("stable") and np.isfinite(record.get("achieved", np.inf)):
+            tried[record["method"]] = min(tried.get(record["method"], np.inf), float(record["achieved"]))
+    diagnostics = {"method": None, "methods_tried": tried, "attempts": attempts,
+                   "assumptions": assumptions.describe() or "all hold",
                    "fallback": None, "warnings": notes, "bounds": bounds}
     if chosen is None:
         status = last.status if last is not None and last.status not in (Status.SUCCESS, Status.INACCURATE) \

@@ -1,0 +1,91 @@
+"""hinfsyn on COMPleib plants (Leibfritz 2004, shipped in problems/data) and in other state coordinates.
+
+Reference values: γ_opt of the Riccati γ-iteration (Zhou, Doyle, Glover 1996, Thm. 17.1) on the same plant,
+an independent route; COMPleib itself publishes no full-order H∞ optimum.
+"""
+
+import warnings
+
+import control
+import numpy as np
+import pytest
+from scipy.stats import ortho_group
+
+import mu_opt
+from problems.compleib import compleib_plant
+
+# open-loop poles on the imaginary axis (integrators, undamped modes); all stabilizable and detectable
+AXIS_POLE_PROBLEMS = ["NN2", "NN15", "AC2", "TMD", "TF1", "NN16", "ROC6", "AC9"]
+
+
+def _quiet_hinfsyn(P, n_meas, n_con, **kwargs):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return mu_opt.hinfsyn(P, n_meas, n_con, **kwargs)
+
+
+def _assert_verified(result, P, n_meas, n_con):
+    """A stabilizing controller whose independently recomputed norm is the reported γ (within 1 %)."""
+    assert result.controller is not None, result.diagnostics.get("warnings")
+    assert result.status in (mu_opt.Status.SUCCESS, mu_opt.Status.INACCURATE)
+    closed = mu_opt.lower_lft(P, result.controller, n_meas, n_con)
+    assert mu_opt.is_stable(closed.A)
+    norm = mu_opt.hinf_norm(closed)[0]
+    assert norm == pytest.approx(result.gamma, rel=1e-2)
+
+
+@pytest.mark.parametrize("name", AXIS_POLE_PROBLEMS)
+def test_plants_with_imaginary_axis_poles_get_a_verified_controller(name):
+    P, n_meas, n_con = compleib_plant(name)
+    poles = np.linalg.eigvals(P.A)
+    assert np.any(np.abs(poles.real) < 1e-9), "the test is about plants with imaginary-axis poles"
+    result = _quiet_hinfsyn(P, n_meas, n_con, method="lmi")
+    _assert_verified(result, P, n_meas, n_con)
+
+
+def _example_2_11():
+    """Skogestad & Postlethwaite (2005), Example 2.11: G = 200/((10s+1)(0.05s+1)²), W1 = (s/1.5 + 10)/(s + 0.001),
+    W2 = 1; S/KS mixed sensitivity (python-control ``augw``), γ_opt ≈ 1.37 (the book)."""
+    s = control.tf("s")
+    G = 200 / ((10 * s + 1) * (0.05 * s + 1) ** 2)
+    W1 = (s / 1.5 + 10) / (s + 0.001)
+    return control.ss(control.augw(G, W1, control.tf(1, 1)))
+
+
+def test_example_2_11_gamma_is_the_books():
+    result = _quiet_hinfsyn(_example_2_11(), 1, 1, method="riccati")
+    _assert_verified(result, _example_2_11(), 1, 1)
+    assert result.gamma == pytest.approx(1.37, abs=0.005)
+
+
+@pytest.fixture(scope="module")
+def example_2_11_gamma():
+    return _quiet_hinfsyn(_example_2_11(), 1, 1, method="riccati").gamma
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_example_2_11_in_other_state_coordinates(seed, example_2_11_gamma):
+    """Random orthogonal state coordinates: ``auto`` gives the same γ within 0.5 %; ``lmi`` returns either a
+    verified controller or no controller with a failure status, never a status contradicting its content."""
+    P = _example_2_11()
+    reference = example_2_11_gamma
+    T = ortho_group.rvs(P.nstates, random_state=seed)
+    moved = control.ss(T.T @ P.A @ T, T.T @ P.B, P.C @ T, P.D)
+    auto = _quiet_hinfsyn(moved, 1, 1, method="auto")
+    _assert_verified(auto, moved, 1, 1)
+    assert auto.gamma == pytest.approx(reference, rel=5e-3)
+    lmi = _quiet_hinfsyn(moved, 1, 1, method="lmi")
+    if lmi.controller is None:
+        assert lmi.status in (mu_opt.Status.SOLVER_FAILED, mu_opt.Status.INFEASIBLE, mu_opt.Status.TIME_LIMIT)
+        assert lmi.gamma == np.inf
+    else:
+        _assert_verified(lmi, moved, 1, 1)
+        assert lmi.gamma >= reference * (1 - 1e-3)
+
+
+def test_auto_reports_the_methods_it_tried():
+    P, n_meas, n_con = compleib_plant("AC4")
+    result = _quiet_hinfsyn(P, n_meas, n_con, method="auto")
+    tried = result.diagnostics["methods_tried"]
+    assert result.diagnostics["method"] in tried
+    assert result.gamma == pytest.approx(min(tried.values()), rel=1e-9)
