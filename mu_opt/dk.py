@@ -62,19 +62,23 @@ logger.addHandler(logging.NullHandler())
 _CERTIFIED = (Status.SUCCESS, Status.INACCURATE)
 
 
-def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = None, *, initial=None,
+def musyn(P, n_meas: int, n_con: int, blocks=None, options: MusynOptions | None = None, *, initial=None,
           problem_name: str = "", final_omega=None) -> MusynResult:
     """μ-synthesis by D-K (or D-G-K) iteration, as MATLAB's ``musyn``.
 
     Parameters
     ----------
-    P : system
+    P : system or UncertainSystem
         Generalized plant, inputs [w; u], outputs [z; y] (controller channels last; uncertainty channels
-        first in w and z, in block order; the performance block last).
+        first in w and z, in block order; the performance block last). An uncertain plant (inputs [w; u],
+        outputs [z; y], w and z the performance channels) is pulled out by
+        ``mu_opt.uncertain.generalized_plant.synthesis_plant``, which builds the blocks and appends the full
+        performance block, as MATLAB's ``musyn(P, nmeas, ncont)`` does; ``blocks`` is then omitted.
     n_meas, n_con : int
         Number of measurements y and controls u.
     blocks : BlockStructure or array_like
         Structure of Δ closing z → w (MATLAB ``mussv`` rows accepted); ``matrix_shape`` must be (n_z, n_w).
+        Omitted for an uncertain plant (a ``MusynOptions`` given in its place is taken as ``options``).
     options : MusynOptions, optional
     initial : MusynResult, LoadedDesign, DScalings or system, optional
         Restart data: D-scalings (from a result or a saved design) start the first K-step on the scaled
@@ -114,6 +118,7 @@ def musyn(P, n_meas: int, n_con: int, blocks, options: MusynOptions | None = Non
     """
     t_start = time.perf_counter()
     options = _check_options(options)
+    P, blocks, options = _uncertain_arguments(P, n_meas, n_con, blocks, options)
     P, blocks, omega = _validate(P, n_meas, n_con, blocks, options)
     omega, resonances = _with_resonances(P, omega, options.resonance_damping)
     if resonances.size:
@@ -324,6 +329,26 @@ def _final_of(P, n_meas, n_con, blocks, grid, options, history, index, finals):
         history[index] = dataclasses.replace(history[index],
                                              final_peak_mu_upper=final_peak(finals[index][0])[0])
     return finals[index]
+
+
+def _uncertain_arguments(P, n_meas, n_con, blocks, options):
+    """(P, blocks, options) with an uncertain plant pulled out and its performance block appended."""
+    from .uncertain import UncertainSystem
+
+    if not isinstance(P, UncertainSystem):
+        if blocks is None:
+            raise StructureError("blocks is required for a certain plant (pass the block structure of Δ, or an "
+                                 "UncertainSystem, whose blocks musyn builds itself)")
+        return P, blocks, options
+    from .uncertain.generalized_plant import synthesis_plant
+
+    if isinstance(blocks, MusynOptions) and options is None:
+        blocks, options = None, blocks
+    if blocks is not None:
+        raise StructureError("an uncertain plant brings its own block structure: omit blocks (musyn builds "
+                             "them from the plant's uncertain elements and appends the performance block)")
+    plant, structure, _ = synthesis_plant(P, n_meas, n_con)
+    return plant, structure, options
 
 
 def musyn_problem(problem, options: MusynOptions | None = None, *, initial=None) -> MusynResult:

@@ -49,7 +49,11 @@ def statespace_data(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     else:
         arr = np.asarray(sys)
         if arr.dtype.kind not in "biufc" or arr.ndim > 2:
-            raise ModelError(f"cannot interpret a {type(sys).__name__} as an LTI system")
+            hint = ""
+            if type(sys).__name__ in ("UncertainSystem", "UncertainMatrix"):
+                hint = ("; pull the uncertainty out with .to_lft() (mu_opt.musyn takes the uncertain plant "
+                        "itself), or take .nominal()")
+            raise ModelError(f"cannot interpret a {type(sys).__name__} as an LTI system{hint}")
         D = np.atleast_2d(arr.astype(float))
         A, B, C = np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0))
     _check_shapes(A, B, C, D)
