@@ -117,7 +117,7 @@ def musyn(P, n_meas: int, n_con: int, blocks=None, options: MusynOptions | None 
     (0.333, 0)
     """
     t_start = time.perf_counter()
-    options = _check_options(options)
+    options = MusynOptions.coerce(options)
     P, blocks, options = _uncertain_arguments(P, n_meas, n_con, blocks, options)
     P, blocks, omega = _validate(P, n_meas, n_con, blocks, options)
     omega, resonances = _with_resonances(P, omega, options.resonance_damping)
@@ -357,7 +357,7 @@ def musyn_problem(problem, options: MusynOptions | None = None, *, initial=None)
     Unless ``options.omega`` is given, the synthesis grid has ``options.omega_points`` log-spaced points over
     the range of the problem's grid, and the final analysis runs on the problem's own grid (refined).
     """
-    options = _check_options(options)
+    options = MusynOptions.coerce(options)
     final_omega = None
     grid = getattr(problem, "omega", None)
     if grid is not None:

@@ -13,10 +13,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .exceptions import OptionsError
+from .options_base import options_class
 
 __all__ = ["MusynOptions"]
 
 
+@options_class
 @dataclass(frozen=True)
 class MusynOptions:
     """Settings of ``musyn``.

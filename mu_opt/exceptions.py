@@ -55,5 +55,8 @@ class MissingDependencyError(MuOptError, ImportError):
     """An optional dependency is needed; the message names the pip extra that installs it."""
 
 
-class OptionsError(MuOptError, ValueError):
-    """An options dataclass was given a value out of range or of the wrong type (the message names both)."""
+class OptionsError(MuOptError, ValueError, TypeError):
+    """An option is unknown, out of range or of the wrong type (the message names the option and the value).
+
+    Also a ``TypeError``, as Python raises for an unknown keyword argument.
+    """

@@ -308,7 +308,7 @@ def fit_dscales(omega, block_scalings, blocks, *, max_order: int = 4, order=None
     (((1,), (0,)), 'success')
     """
     blocks = as_block_structure(blocks)
-    options = FitOptions(multistart=False) if options is None else options
+    options = FitOptions.coerce(options, FitOptions(multistart=False))
     omega, scalings = _check_scalings(omega, block_scalings, blocks)
     if not (np.isfinite(tolerance) and tolerance > 1):
         raise OptionsError(f"tolerance must be a finite ratio > 1, found {tolerance}")

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import DimensionError, ModelError, OptionsError
+from ..options_base import options_class
 from ..status import Status
 from .initial import flat_start, padded_start, sanathanan_koerner_start
 from .result import MagnitudeFit, evaluate, systems_from_parameters
@@ -57,6 +58,7 @@ _IPOPT_STATUS = {
 }
 
 
+@options_class
 @dataclass(frozen=True)
 class FitOptions:
     """Options of ``fit_magnitude``.
@@ -329,7 +331,7 @@ def fit_magnitude(omega, magnitude, order: int, *, weights=None, warm_start=None
     >>> np.round(np.sort(-fit.poles.real), 6).tolist(), np.round(np.sort(-fit.zeros.real), 6).tolist()
     ([0.5], [2.0])
     """
-    options = FitOptions() if options is None else options
+    options = FitOptions.coerce(options)
     omega, magnitude, weights = _check_data(omega, magnitude, weights)
     structure = _check_order(order, relative_degree, omega.size)
     started = time.perf_counter()

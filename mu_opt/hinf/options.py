@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import OptionsError
+from ..options_base import options_class
 
 __all__ = ["HINF_METHODS", "HinfOptions"]
 
@@ -16,6 +17,7 @@ HINF_METHODS = ("auto", "lmi", "riccati", "slycot")
 """Accepted values of ``HinfOptions.method`` / ``hinfsyn(method=...)``."""
 
 
+@options_class
 @dataclass(frozen=True)
 class HinfOptions:
     """Settings of ``mu_opt.hinfsyn``.

@@ -565,7 +565,7 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
     >>> str(result.status), result.gamma <= result.gamma_solver * 1.001
     ('success', True)
     """
-    options = options or HinfOptions()
+    options = HinfOptions.coerce(options)
     if method is not None:
         options = dataclasses.replace(options, method=method)
     if sample_time(P) is not None:

@@ -20,11 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..options_base import options_class
 from ._layout import Layout
 
 _TINY = 1e-300
 
 
+@options_class
 @dataclass(frozen=True)
 class LowerOptions:
     """Options of the lower bound.
@@ -520,7 +522,7 @@ def lower_bound(M: np.ndarray, layout: Layout, options: LowerOptions | None = No
     More starts of (i) (sign patterns, second-best candidates) and earlier checkpoints of (ii) were measured on
     the benchmark's mixed structures and added time without raising the fraction within 5 % of the upper bound.
     """
-    opts = options or LowerOptions()
+    opts = LowerOptions.coerce(options)
     rng = rng if rng is not None else np.random.default_rng(0)
     Q = _power_iteration(M, layout, opts, rng)
     if not layout.has_real:

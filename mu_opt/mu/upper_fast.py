@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..options_base import options_class
 from ._layout import Layout, expand, expand_g, hermitian_from_params, triangular_from_params
 
 _STAGES = (1e3, 1e5, 1e7)
@@ -38,6 +39,7 @@ certificate's rounding stays ~1e-13 and the relative d stays above ~1/60 (with 1
 above the infimum on the rank-one tests, 3.8e-5 on a two-real-block case (AB13MD: 7e-4, 2.3e-3)."""
 
 
+@options_class
 @dataclass(frozen=True)
 class FastOptions:
     """Options of the fast upper bound.
@@ -594,7 +596,7 @@ def fast_upper(M: np.ndarray, layout: Layout, x0: np.ndarray | None = None,
     -------
     FastResult
     """
-    opts = options or (MIXED_DEFAULTS if layout.has_real else FastOptions())
+    opts = FastOptions.coerce(options, MIXED_DEFAULTS if layout.has_real else None)
     n = M.shape[0]
     if x0 is None:
         x = np.zeros((n, layout.n_params))

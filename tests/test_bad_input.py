@@ -1,0 +1,88 @@
+"""Bad input raises a ``MuOptError`` whose message names the argument (issue 14), never a raw exception."""
+
+import control
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import mu_opt
+from mu_opt.fit.rational import FitOptions
+from mu_opt.mu.lower import LowerOptions
+from mu_opt.mu.upper_fast import FastOptions
+
+OPTIONS_CLASSES = (mu_opt.HinfOptions, mu_opt.MusynOptions, FitOptions, LowerOptions, FastOptions)
+
+
+def _small_plant():
+    """Unstable first-order plant, inputs [w; u], outputs [z; y]; its optimal γ is 1."""
+    return control.ss([[1.0]], [[1.0, 1.0]], [[1.0], [1.0]], [[0.0, 0.1], [1.0, 0.0]])
+
+
+# item 1: unknown options and options given as dicts ---------------------------------------------------------
+def test_options_error_is_a_type_and_value_error():
+    assert issubclass(mu_opt.OptionsError, mu_opt.MuOptError)
+    assert issubclass(mu_opt.OptionsError, TypeError)
+    assert issubclass(mu_opt.OptionsError, ValueError)
+
+
+def test_unknown_option_names_class_key_and_closest_name():
+    with pytest.raises(mu_opt.MuOptError, match=r"MusynOptions has no option 'max_iter'; did you mean 'max_iterations'"):
+        mu_opt.MusynOptions(max_iter=5)
+
+
+@pytest.mark.parametrize("cls", OPTIONS_CLASSES, ids=lambda c: c.__name__)
+def test_every_options_class_rejects_unknown_keywords(cls):
+    with pytest.raises(mu_opt.OptionsError, match=rf"{cls.__name__} has no option 'bogus_option'"):
+        cls(bogus_option=1)
+    with pytest.raises(mu_opt.OptionsError, match=cls.__name__):
+        cls(*range(100))
+
+
+def test_hinfsyn_accepts_an_options_dict():
+    result = mu_opt.hinfsyn(_small_plant(), 1, 1, options={"method": "lmi", "time_limit": 60.0})
+    assert result.diagnostics["method"] == "lmi"
+    assert result.controller is not None
+
+
+@pytest.mark.parametrize("options, match", [({"metod": "lmi"}, r"no option 'metod'; did you mean 'method'"),
+                                            (3, r"options must be a HinfOptions.*found int"),
+                                            ({1: "lmi"}, r"option names must be strings, found 1")])
+def test_hinfsyn_rejects_bad_options(options, match):
+    with pytest.raises(mu_opt.MuOptError, match=match):
+        mu_opt.hinfsyn(_small_plant(), 1, 1, options=options)
+
+
+def test_musyn_rejects_bad_options_before_iterating():
+    P = _small_plant()
+    with pytest.raises(mu_opt.OptionsError, match=r"MusynOptions has no option 'max_iter'"):
+        mu_opt.musyn(P, 1, 1, [[1, 1]], options={"max_iter": 5})
+    with pytest.raises(mu_opt.OptionsError, match=r"options must be a MusynOptions.*found list"):
+        mu_opt.musyn(P, 1, 1, [[1, 1]], options=["max_iterations", 5])
+
+
+def test_fit_options_dict_keeps_the_function_defaults():
+    merged = FitOptions.coerce({"tolerance": 1e-8}, FitOptions(multistart=False))
+    assert merged == FitOptions(tolerance=1e-8, multistart=False)
+    with pytest.raises(mu_opt.OptionsError, match=r"FitOptions has no option 'tol'; did you mean 'tolerance'"):
+        mu_opt.fit_magnitude(np.logspace(-1, 1, 5), np.ones(5), 1, options={"tol": 1e-8})
+
+
+_KEYS = st.one_of(st.sampled_from([f.name for f in mu_opt.HinfOptions.__dataclass_fields__.values()]
+                                  + list(mu_opt.MusynOptions.__dataclass_fields__)), st.text(max_size=12))
+_VALUES = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6), st.floats(allow_nan=True),
+                    st.text(max_size=8), st.lists(st.floats(allow_nan=False), max_size=4),
+                    st.dictionaries(st.text(max_size=6), st.integers(), max_size=2),
+                    st.sampled_from(["auto", "lmi", "riccati", "fast", "CLARABEL", "SCS"]))
+
+
+@settings(max_examples=60, deadline=None)
+@given(cls=st.sampled_from([mu_opt.HinfOptions, mu_opt.MusynOptions]),
+       data=st.dictionaries(_KEYS, _VALUES, max_size=4))
+def test_random_option_dicts_give_options_or_a_named_error(cls, data):
+    try:
+        options = cls.coerce(data)
+    except mu_opt.MuOptError as exc:
+        assert str(exc)
+    else:
+        assert isinstance(options, cls)
