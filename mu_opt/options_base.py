@@ -18,6 +18,9 @@ from .exceptions import MuOptError, OptionsError
 
 __all__ = ["options_class", "as_options", "unknown_name_message"]
 
+_LISTED = 20
+"""Most valid names an unknown-name message lists when none is close."""
+
 
 def unknown_name_message(owner: str, kind: str, name, valid) -> str:
     """``"<owner> has no <kind> 'x'; did you mean 'y'?"``, or the list of valid names when none is close."""
@@ -26,7 +29,8 @@ def unknown_name_message(owner: str, kind: str, name, valid) -> str:
     if close:
         hint = "did you mean " + " or ".join(repr(c) for c in close) + "?"
     else:
-        hint = "valid names: " + ", ".join(valid)
+        more = f", … ({len(valid)} in all)" if len(valid) > _LISTED else ""
+        hint = "valid names: " + ", ".join(valid[:_LISTED]) + more
     return f"{owner} has no {kind} {name!r}; {hint}"
 
 

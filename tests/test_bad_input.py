@@ -86,3 +86,18 @@ def test_random_option_dicts_give_options_or_a_named_error(cls, data):
         assert str(exc)
     else:
         assert isinstance(options, cls)
+
+
+# item 2: Clarabel settings checked when the options are made ------------------------------------------------
+def test_unknown_clarabel_setting_fails_at_construction():
+    with pytest.raises(mu_opt.MuOptError, match=r"solver_settings \(Clarabel\) has no setting 'bogus_kw'"):
+        mu_opt.HinfOptions(solver_settings={"bogus_kw": 1})
+    with pytest.raises(mu_opt.OptionsError, match=r"no setting 'max_itr'; did you mean 'max_iter'"):
+        mu_opt.HinfOptions(solver_settings={"max_itr": 50})
+    with pytest.raises(mu_opt.OptionsError, match=r"Clarabel setting 'max_iter' cannot be 'many'"):
+        mu_opt.HinfOptions(solver_settings={"max_iter": "many"})
+
+
+def test_valid_and_other_solver_settings_pass():
+    assert mu_opt.HinfOptions(solver_settings={"max_iter": 50, "verbose": False}).solver_settings["max_iter"] == 50
+    assert mu_opt.HinfOptions(solver="SCS", solver_settings={"bogus_kw": 1}).solver_settings == {"bogus_kw": 1}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -9,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import OptionsError
-from ..options_base import options_class
+from ..options_base import options_class, unknown_name_message
 
 __all__ = ["HINF_METHODS", "HinfOptions"]
 
@@ -39,7 +40,8 @@ class HinfOptions:
     solver : str
         cvxpy SDP solver name for the LMI method (``"CLARABEL"``, ``"SCS"``, ``"CVXOPT"``, ...).
     solver_settings : mapping
-        Extra keyword arguments passed to ``cvxpy.Problem.solve``.
+        Extra keyword arguments passed to ``cvxpy.Problem.solve``. With Clarabel each key must be a
+        ``clarabel.DefaultSettings`` attribute or a keyword of ``Problem.solve`` itself (checked when made).
     time_limit : float
         Wall-clock limit in seconds for one synthesis (checked between steps and passed to Clarabel).
     gamma_max : float
@@ -123,3 +125,31 @@ class HinfOptions:
             raise OptionsError(f"solver_settings must be a mapping, found {type(self.solver_settings).__name__}")
         object.__setattr__(self, "solver", self.solver.upper())
         object.__setattr__(self, "solver_settings", dict(self.solver_settings))
+        _check_solver_settings(self.solver, self.solver_settings)
+
+
+_CVXPY_KEYWORDS = ("verbose", "warm_start", "gp", "qcp", "requires_grad", "enforce_dpp", "ignore_dpp",
+                   "canon_backend", "bibtex", "nlp", "solver_path", "use_quad_obj", "accept_unknown")
+"""Keys of ``solver_settings`` that cvxpy itself consumes (``Problem.solve`` keywords and cvxpy's Clarabel
+interface's own), accepted besides Clarabel's settings."""
+
+
+def _check_solver_settings(solver: str, settings: dict) -> None:
+    """Clarabel settings must be ``clarabel.DefaultSettings`` attributes of the right type; others pass as is."""
+    if solver != "CLARABEL" or not settings or importlib.util.find_spec("clarabel") is None:
+        return
+    import clarabel
+
+    defaults = clarabel.DefaultSettings()
+    valid = [name for name in dir(defaults) if not name.startswith("_") and not callable(getattr(defaults, name))]
+    for key, value in settings.items():
+        if key in _CVXPY_KEYWORDS:
+            continue
+        if key not in valid:
+            raise OptionsError(unknown_name_message("HinfOptions.solver_settings (Clarabel)", "setting", key,
+                                                    set(valid) | set(_CVXPY_KEYWORDS)))
+        try:
+            setattr(defaults, key, value)
+        except (TypeError, ValueError) as exc:
+            raise OptionsError(f"HinfOptions.solver_settings: Clarabel setting {key!r} cannot be {value!r} "
+                               f"({exc})") from exc
