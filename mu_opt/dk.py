@@ -51,6 +51,7 @@ from .frequency import (
     lowest_finite_frequency,
 )
 from .interconnect import lower_lft, scale_plant
+from .problem import as_problem
 from .status import Status
 from .systems import as_statespace, is_stable, partition_plant, statespace_data
 
@@ -352,11 +353,12 @@ def _uncertain_arguments(P, n_meas, n_con, blocks, options):
 
 
 def musyn_problem(problem, options: MusynOptions | None = None, *, initial=None) -> MusynResult:
-    """``musyn`` on a ``mu_opt.Problem``.
+    """``musyn`` on a ``mu_opt.Problem`` or the name of a registered one (``get_problem``).
 
     Unless ``options.omega`` is given, the synthesis grid has ``options.omega_points`` log-spaced points over
     the range of the problem's grid, and the final analysis runs on the problem's own grid (refined).
     """
+    problem = as_problem(problem)
     options = MusynOptions.coerce(options)
     final_omega = None
     grid = getattr(problem, "omega", None)

@@ -16,6 +16,7 @@ __all__ = [
     "FitError",
     "MissingDependencyError",
     "OptionsError",
+    "UnknownProblemError",
 ]
 
 
@@ -60,3 +61,10 @@ class OptionsError(MuOptError, ValueError, TypeError):
 
     Also a ``TypeError``, as Python raises for an unknown keyword argument.
     """
+
+
+class UnknownProblemError(MuOptError, KeyError):
+    """No problem of that name is registered (the message lists the closest names); also a ``KeyError``."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""

@@ -9,16 +9,17 @@ in a registry; packages register theirs through the ``mu_opt.problems`` entry-po
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .blocks import BlockStructure, as_block_structure
-from .exceptions import StructureError
+from .exceptions import ModelError, StructureError, UnknownProblemError
 from .systems import as_statespace, partition_plant
 
-__all__ = ["Problem", "register_problem", "register_problem_family", "get_problem", "list_problems"]
+__all__ = ["Problem", "register_problem", "register_problem_family", "get_problem", "as_problem", "list_problems"]
 
 
 @dataclass(frozen=True)
@@ -127,16 +128,42 @@ def get_problem(name: str) -> Problem:
 
     Raises
     ------
-    KeyError
-        If no problem of that name is registered (the message lists the known names and families); a family's
-        resolver raises its own ``KeyError`` for an unknown member.
+    UnknownProblemError
+        If no problem of that name is registered (a ``KeyError``; the message lists the closest and all known
+        names and families); a family's resolver raises its own ``KeyError`` for an unknown member.
     """
+    if not isinstance(name, str):
+        raise UnknownProblemError(f"problem names are strings, found {type(name).__name__} {name!r}")
     _load_entry_points()
     prefix, colon, member = name.partition(":")
     if name not in _REGISTRY and colon and prefix in _FAMILIES:
         return _FAMILIES[prefix](member)
     if name not in _REGISTRY:
-        families = "".join(f", {family}:NAME" for family in sorted(_FAMILIES))
-        raise KeyError(f"unknown problem {name!r}; registered problems: {', '.join(sorted(_REGISTRY)) or 'none'}"
-                       f"{families}")
+        raise UnknownProblemError(_unknown_problem_message(name))
     return _REGISTRY[name]()
+
+
+def _unknown_problem_message(name) -> str:
+    names = sorted(_REGISTRY)
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.5) if isinstance(name, str) else []
+    hint = f"did you mean {' or '.join(repr(c) for c in close)}? " if close else ""
+    families = "".join(f", {family}:NAME" for family in sorted(_FAMILIES))
+    return f"unknown problem {name!r}; {hint}registered problems: {', '.join(names) or 'none'}{families}"
+
+
+def as_problem(problem) -> Problem:
+    """``problem`` itself, or the registered problem of that name (``get_problem``).
+
+    Raises
+    ------
+    UnknownProblemError
+        A name no problem is registered under (the message lists the closest names).
+    ModelError
+        Neither a ``Problem`` nor a string.
+    """
+    if isinstance(problem, Problem):
+        return problem
+    if isinstance(problem, str):
+        return get_problem(problem)
+    raise ModelError(f"problem must be a mu_opt.Problem or a registered problem name (see list_problems()), "
+                     f"found {type(problem).__name__}")

@@ -101,3 +101,25 @@ def test_unknown_clarabel_setting_fails_at_construction():
 def test_valid_and_other_solver_settings_pass():
     assert mu_opt.HinfOptions(solver_settings={"max_iter": 50, "verbose": False}).solver_settings["max_iter"] == 50
     assert mu_opt.HinfOptions(solver="SCS", solver_settings={"bogus_kw": 1}).solver_settings == {"bogus_kw": 1}
+
+
+# item 3: problem names ------------------------------------------------------------------------------------
+def test_unknown_problem_lists_close_names_and_is_a_key_error():
+    with pytest.raises(mu_opt.MuOptError, match=r"unknown problem 'nope'; registered problems: .*skogestad") as info:
+        mu_opt.get_problem("nope")
+    assert isinstance(info.value, KeyError)
+    with pytest.raises(mu_opt.UnknownProblemError, match=r"did you mean 'skogestad_distillation'"):
+        mu_opt.get_problem("skogestad_distilation")
+    with pytest.raises(mu_opt.UnknownProblemError, match=r"problem names are strings, found int"):
+        mu_opt.get_problem(3)
+
+
+def test_musyn_problem_takes_a_registered_name(monkeypatch):
+    import mu_opt.dk
+
+    monkeypatch.setattr(mu_opt.dk, "musyn", lambda P, n_meas, n_con, blocks, options, **kw: kw["problem_name"])
+    assert mu_opt.musyn_problem("skogestad_distillation") == "skogestad_distillation"
+    with pytest.raises(mu_opt.UnknownProblemError, match=r"did you mean 'skogestad_distillation'"):
+        mu_opt.musyn_problem("skogestad_distilation")
+    with pytest.raises(mu_opt.MuOptError, match=r"problem must be a mu_opt.Problem or a registered problem name"):
+        mu_opt.musyn_problem(42)
