@@ -65,8 +65,8 @@ def example_2_11_gamma():
 
 @pytest.mark.parametrize("seed", range(10))
 def test_example_2_11_in_other_state_coordinates(seed, example_2_11_gamma):
-    """Random orthogonal state coordinates: ``auto`` gives the same γ within 0.5 %; ``lmi`` returns either a
-    verified controller or no controller with a failure status, never a status contradicting its content."""
+    """Random orthogonal state coordinates: ``auto`` gives the Riccati γ within 0.5 %, ``lmi`` within 1 % (the
+    issue's target; before the Riccati-balanced retry it failed or stalled in 7 of these 10)."""
     P = _example_2_11()
     reference = example_2_11_gamma
     T = ortho_group.rvs(P.nstates, random_state=seed)
@@ -75,12 +75,8 @@ def test_example_2_11_in_other_state_coordinates(seed, example_2_11_gamma):
     _assert_verified(auto, moved, 1, 1)
     assert auto.gamma == pytest.approx(reference, rel=5e-3)
     lmi = _quiet_hinfsyn(moved, 1, 1, method="lmi")
-    if lmi.controller is None:
-        assert lmi.status in (mu_opt.Status.SOLVER_FAILED, mu_opt.Status.INFEASIBLE, mu_opt.Status.TIME_LIMIT)
-        assert lmi.gamma == np.inf
-    else:
-        _assert_verified(lmi, moved, 1, 1)
-        assert lmi.gamma >= reference * (1 - 1e-3)
+    _assert_verified(lmi, moved, 1, 1)
+    assert lmi.gamma == pytest.approx(reference, rel=1e-2)
 
 
 def test_auto_reports_the_methods_it_tried():

@@ -42,6 +42,7 @@ from .transforms import (
     regularize,
     remove_d22,
     restore_d22,
+    riccati_balanced_states,
     scale_performance,
     schur_states,
 )
@@ -253,8 +254,29 @@ def _verify_attempt(attempt: _Attempt, plant, n_meas, n_con, D22, options: HinfO
     return (attempt, controller, check, [str(w.message) for w in caught]), record
 
 
-_LMI_RETRIES = (("Schur", "full"), ("Schur", "split"), ("balanced", "split"), ("Schur", "elimination"))
+_LMI_RETRIES = (("Riccati-balanced", "full"), ("Schur", "full"), ("Schur", "split"), ("balanced", "split"),
+                ("Schur", "elimination"))
 """Realization and LMI form of each retry of the LMI method, in order (see ``_retry_lmi``)."""
+
+
+def _riccati_coordinates(shifted, options: HinfOptions, assumptions, deadline: float, lower_bound: float):
+    """``riccati_balanced_states`` of the plant at 1.1 × the Riccati γ-iteration's feasible level (of the
+    ε-regularized plant when D12 or D21 is rank-deficient), or ``None`` where the Riccati route has no solution."""
+    p = shifted
+    if not (assumptions.d12_full_column_rank and assumptions.d21_full_row_rank):
+        p = regularize(shifted, _regularization_epsilon(shifted, options), d12=not assumptions.d12_full_column_rank,
+                       d21=not assumptions.d21_full_row_rank)
+    try:
+        normalized = normalize_d12_d21(p)[0]
+        upper, sol = riccati_gamma_iteration(normalized, 1e-2, options.max_iterations, options.gamma_max, deadline,
+                                             lower_bound)[1:3]
+        if sol is None:
+            return None
+        above = riccati_feasibility(normalized, 1.1 * upper)
+        sol = above if above.feasible else sol
+        return riccati_balanced_states(shifted, sol.X, sol.Y)
+    except (np.linalg.LinAlgError, ModelError, ValueError):
+        return None
 
 
 def _performance_scale(attempts: list[dict], first_lmi, lower_value: float) -> float:
@@ -267,25 +289,31 @@ def _performance_scale(attempts: list[dict], first_lmi, lower_value: float) -> f
 
 
 def _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOptions, deadline: float,
-               attempts: list[dict], notes: list[str], scale: float):
+               attempts: list[dict], notes: list[str], scale: float, assumptions, lower_bound: float):
     """The LMI method again on other realizations and forms, with the performance outputs normalized to γ ≈ 1.
 
     Used when the first LMI answer is not a verified success. Which of the interior-point stops "solved",
     "inaccurate" or "failed" occurs on an ill-conditioned LMI (X∞ growing without bound as γ → γ_opt, lightly
     damped or near-integrator modes) depends on rounding: the same plant in random orthogonal state coordinates
-    failed in 2 of 10 realizations (S&P Example 2.11). The real Schur form followed by diagonal balancing is a
-    realization fixed by A itself (so the same in any starting coordinates); ``scale_performance`` puts γ_opt
-    near 1. Each retry's controller is verified on the original plant; the retries stop at the first verified
+    failed in 2 of 10 realizations (S&P Example 2.11). First the coordinates that balance the Riccati
+    solutions X∞, Y∞ near γ_opt (``_riccati_coordinates``; Example 2.11: within 0.35 % of the Riccati γ in all
+    ten), then the real Schur form followed by diagonal balancing, a realization fixed by A itself (so the same
+    in any starting coordinates); ``scale_performance`` puts γ_opt near 1. Each retry's controller is verified on the original plant; the retries stop at the first verified
     success (``_LMI_RETRIES`` bounds them, and the deadline). Returns the list of (attempt, candidate) tried.
     """
-    schur = None
+    realizations = {"balanced": lambda: shifted, "Schur": lambda: balance_states(schur_states(unbalanced)),
+                    "Riccati-balanced": lambda: _riccati_coordinates(shifted, options, assumptions, deadline,
+                                                                     lower_bound)}
+    made = {}
     tried = []
     for label, form in _LMI_RETRIES:
         if time.monotonic() > deadline:
             break
-        if label == "Schur" and schur is None:
-            schur = balance_states(schur_states(unbalanced))
-        parts = scale_performance(schur if label == "Schur" else shifted, scale)
+        if label not in made:
+            made[label] = realizations[label]()
+        if made[label] is None:
+            continue
+        parts = scale_performance(made[label], scale)
         attempt = _run_lmi(parts, dataclasses.replace(options, lmi_form=form), deadline)
         attempt.gamma_solver *= scale
         attempt.gamma_optimal *= scale
@@ -644,7 +672,7 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                 chosen[2].meets_claim and chosen[0].status is Status.SUCCESS)):
         scale = _performance_scale(attempts, first_lmi, lower.value)
         for attempt, candidate in _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
-                                             attempts, notes, scale):
+                                             attempts, notes, scale, assumptions, lower.value):
             last = attempt
             if candidate is not None and candidate[2].stable and (
                     chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9)):
