@@ -123,3 +123,42 @@ def test_musyn_problem_takes_a_registered_name(monkeypatch):
         mu_opt.musyn_problem("skogestad_distilation")
     with pytest.raises(mu_opt.MuOptError, match=r"problem must be a mu_opt.Problem or a registered problem name"):
         mu_opt.musyn_problem(42)
+
+
+# item 4: mussv arguments ----------------------------------------------------------------------------------
+_RANK_ONE = np.array([[1.0, 4.0], [0.25, 1.0]])   # μ = Σ|a_i b_i| = 2 for two 1×1 complex blocks (Young 1993)
+
+
+@pytest.mark.parametrize("M, blocks, keywords, error, match", [
+    (_RANK_ONE, [[1, 1], [1, 1]], {"method": "bogus"}, mu_opt.OptionsError, r"method must be one of .*'bogus'"),
+    ("abc", [[1, 1]], {}, mu_opt.ModelError, r"M must be a numeric array .*found str"),
+    ([[1.0, 2.0], [3.0]], [[1, 1], [1, 1]], {}, mu_opt.DimensionError, r"M must be a numeric array"),
+    (np.array([[np.nan, 0.0], [0.0, np.inf]]), [[1, 1], [1, 1]], {}, mu_opt.ModelError, r"M must be finite"),
+    (_RANK_ONE, [[1, 1], [1, 1]], {"rng": "seed"}, mu_opt.OptionsError, r"rng must be .*found 'seed'"),
+    (_RANK_ONE, [[1, 1], [1, 1]], {"lower": "yes"}, mu_opt.OptionsError, r"lower must be a bool"),
+    (_RANK_ONE, [[1, 1], [1, 1]], {"fast_options": {"max_iter": 3}}, mu_opt.OptionsError,
+     r"FastOptions has no option 'max_iter'; did you mean 'max_iterations'"),
+])
+def test_mussv_rejects_bad_arguments(M, blocks, keywords, error, match):
+    with pytest.raises(mu_opt.MuOptError, match=match) as info:
+        mu_opt.mussv(M, blocks, **keywords)
+    assert isinstance(info.value, error)
+    if error is mu_opt.OptionsError:
+        assert isinstance(info.value, TypeError)
+
+
+@pytest.mark.parametrize("c", [1e300, 1e-300, -1e200])
+def test_mussv_scales_extreme_matrices(c):
+    """μ(cM) = |c| μ(M) for real c: the bounds and certificates of a mixed structure at |c| = 1e±300 are those
+    at c = 1, scaled (without the scaling the fast bound's eigensolver fails to converge at 1e150)."""
+    rng = np.random.default_rng(1)
+    M = rng.standard_normal((4, 4)) + 1j * rng.standard_normal((4, 4))
+    blocks = [[-1, 0], [1, 1], [2, 2]]
+    reference, scaled = mu_opt.mussv(M, blocks), mu_opt.mussv(c * M, blocks)
+    np.testing.assert_allclose(scaled.upper, abs(c) * reference.upper, rtol=1e-7)
+    np.testing.assert_allclose(scaled.lower, abs(c) * reference.lower, rtol=1e-7)
+    unit = c / abs(c) * M
+    np.testing.assert_allclose(mu_opt.verify_upper_bound(unit, blocks, scaled.D_left, scaled.D_right,
+                                                         scaled.G / abs(c)), reference.upper, rtol=1e-7)
+    np.testing.assert_allclose(mu_opt.verify_lower_bound(unit, blocks, scaled.perturbation * abs(c))[0],
+                               reference.lower, rtol=1e-7)

@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 
 from ..blocks import as_block_structure
-from ..exceptions import DimensionError, MissingDependencyError, ModelError, StructureError
+from ..exceptions import DimensionError, MissingDependencyError, ModelError, OptionsError, StructureError
 from ..status import Status
 from ._layout import Layout, expand, expand_g, hermitian_sqrt, make_layout
 from .lower import LowerOptions, lower_bound
@@ -30,14 +30,41 @@ logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
 
 _METHODS = ("auto", "fast", "lmi")
+_SAFE_RANGE = (1e-30, 1e30)
+"""Largest entries of M outside this range are scaled into it (by a power of two) before any bound is
+computed; the bounds were found unaffected by the size of M between about 1e-100 and 1e100."""
+
+
+def _check_arguments(method, solver, lower, rng) -> np.random.Generator:
+    """Raise ``OptionsError`` for a bad method, solver, lower flag or seed; return the generator."""
+    if method not in _METHODS:
+        raise OptionsError(f"method must be one of {_METHODS}, found {method!r}")
+    if not isinstance(solver, str):
+        raise OptionsError(f"solver must be a cvxpy solver name, found {solver!r}")
+    if not isinstance(lower, (bool, np.bool_)):
+        raise OptionsError(f"lower must be a bool, found {lower!r}")
+    if isinstance(rng, np.random.Generator):
+        return rng
+    try:
+        return np.random.default_rng(0 if rng is None else rng)
+    except (TypeError, ValueError) as exc:
+        raise OptionsError(f"rng must be None, an int seed or a numpy.random.Generator, found {rng!r}") from exc
+
+
+def _numeric_array(M) -> np.ndarray:
+    try:
+        arr = np.asarray(M)
+    except ValueError as exc:
+        raise DimensionError(f"M must be a numeric array of matrices, found a ragged {type(M).__name__}") from exc
+    if arr.dtype.kind not in "biufc":
+        raise ModelError(f"M must be a numeric array (real or complex), found {type(M).__name__} of dtype "
+                         f"{arr.dtype}")
+    return arr.astype(complex)
 
 
 def _validate(M, blocks):
     structure = as_block_structure(blocks)
-    arr = np.asarray(M)
-    if arr.dtype == object:
-        raise ModelError(f"M must be a numeric array, found dtype {arr.dtype}")
-    arr = arr.astype(complex)
+    arr = _numeric_array(M)
     if arr.ndim == 2:
         arr = arr[None]
     if arr.ndim != 3:
@@ -55,6 +82,18 @@ def _validate(M, blocks):
         bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=(1, 2)))
         raise ModelError(f"M must be finite; matrices {bad[:10].tolist()} hold NaN or Inf entries")
     return arr, structure
+
+
+def _normalized(M: np.ndarray):
+    """(M / c, c): c a power of two per matrix, 1 unless its largest entry lies outside ``_SAFE_RANGE``.
+
+    μ(cM) = |c| μ(M), and the fast and lower bound iterations lose accuracy (then overflow) far outside
+    ``_SAFE_RANGE``; a power of two scales every entry exactly.
+    """
+    peak = np.max(np.abs(M), axis=(1, 2))
+    outside = (peak > 0) & ((peak < _SAFE_RANGE[0]) | (peak > _SAFE_RANGE[1]))
+    scale = np.where(outside, np.ldexp(1.0, np.frexp(np.where(outside, peak, 1.0))[1]), 1.0)
+    return M / scale[:, None, None], scale
 
 
 def certificate_from_blocks(layout: Layout, X_blocks, G_blocks):
@@ -157,7 +196,7 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
     rng : int or numpy.random.Generator, optional
         Seed of the lower bound's random restarts (default 0: results are reproducible).
     fast_options, lower_options : optional
-        Iteration controls (``FastOptions``, ``LowerOptions``).
+        Iteration controls (``FastOptions``, ``LowerOptions``, or dicts of their fields).
     warm_start : ndarray, shape (n, n_params), optional
         Fast-method parameters from a previous call (``result.diagnostics["fast_params"]``): a second
         starting point; per matrix the better of the cold and the warm-started certificate is kept.
@@ -167,7 +206,9 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
     Returns
     -------
     MuBounds
-        ``upper``/``lower`` of shape (n,), scalings, G, perturbation and a status per matrix.
+        ``upper``/``lower`` of shape (n,), scalings, G, perturbation and a status per matrix. A matrix whose
+        largest entry is below 1e-30 or above 1e30 is bounded after exact scaling by a power of two c, and the
+        results scaled back (μ(cM) = |c| μ(M); ``diagnostics["scale"]`` holds c per matrix).
 
     Raises
     ------
@@ -176,7 +217,9 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
     DimensionError
         If M is not a matrix or a stack of matrices.
     ModelError
-        If M has non-finite entries.
+        If M is not numeric or has non-finite entries.
+    OptionsError
+        If ``method``, ``solver``, ``lower`` or ``rng`` is not of the documented kind.
     MissingDependencyError
         If ``method="lmi"`` and ``solver`` is not installed.
 
@@ -205,9 +248,9 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
     >>> bool(abs(r.upper[0] - np.linalg.norm(M, 2)) < 1e-9)
     True
     """
-    if method not in _METHODS:
-        raise ValueError(f"method must be one of {_METHODS}, found {method!r}")
+    rng = _check_arguments(method, solver, lower, rng)
     M, structure = _validate(M, blocks)
+    M, scale = _normalized(M)
     if method == "lmi":
         from .upper_lmi import installed_sdp_solvers
 
@@ -222,8 +265,7 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
         warm_start = np.asarray(warm_start, dtype=float)
         if warm_start.shape != (n, layout.n_params):
             raise DimensionError(f"warm_start must have shape {(n, layout.n_params)}, found {warm_start.shape}")
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(0 if rng is None else rng)
-    diagnostics: dict = {}
+    diagnostics: dict = {"scale": scale} if np.any(scale != 1) else {}
     t0 = time.perf_counter()
     fast = fast_upper(M, layout, options=fast_options)
     X_blocks, G_blocks = _fast_blocks(layout, fast)
@@ -311,6 +353,8 @@ def mussv(M, blocks, method: str = "auto", solver: str = "CLARABEL", lower: bool
                       RuntimeWarning, stacklevel=2)
         for i in np.flatnonzero(over):
             status[i] = Status.INACCURATE
-    return _assemble(upper=upper, lower=lower_vals, omega=None, D_left=D_left, D_right=D_right, G=G,
-                     block_scalings=D_blocks, perturbation=delta, status=status, blocks=structure,
+    c = scale[:, None, None]
+    return _assemble(upper=upper * scale, lower=lower_vals * scale, omega=None, D_left=D_left, D_right=D_right,
+                     G=None if G is None else G * c, block_scalings=D_blocks, perturbation=delta / c,
+                     status=status, blocks=structure,
                      method=used_method, lower_residual=residual, diagnostics=diagnostics)
