@@ -67,6 +67,12 @@ def _catalog() -> dict:
     return json.loads(_DATA.joinpath("compleib.json").read_text(encoding="utf-8"))
 
 
+@functools.lru_cache(maxsize=1)
+def _arrays() -> dict[str, np.ndarray]:
+    with _DATA.joinpath("compleib.npz").open("rb") as handle, np.load(handle) as arrays:
+        return {key: arrays[key] for key in arrays.files}
+
+
 SOURCE = _catalog()["source"]
 
 
@@ -128,8 +134,8 @@ def compleib_data(name: str) -> CompleibMatrices:
     (5, 5)
     """
     key = _resolve(name)
-    with _DATA.joinpath("compleib.npz").open("rb") as handle, np.load(handle) as arrays:
-        return CompleibMatrices(*(np.array(arrays[f"{key}/{m}"], dtype=float) for m in _MATRICES))
+    arrays = _arrays()
+    return CompleibMatrices(*(np.array(arrays[f"{key}/{m}"], dtype=float) for m in _MATRICES))
 
 
 def compleib_plant(name: str):
