@@ -171,14 +171,20 @@ def lowest_finite_frequency(*systems, lowest_positive: float) -> float:
 
 
 def check_grid(omega) -> np.ndarray:
-    """Return ``omega`` as a 1-D float array, raising unless finite, non-negative and strictly increasing."""
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    """Return ``omega`` as a 1-D float array; ``ModelError`` unless finite, non-negative and strictly increasing."""
+    try:
+        omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"frequency grid omega must be an array of numbers, found {type(omega).__name__}") from exc
     if omega.ndim != 1 or omega.size == 0:
         raise DimensionError(f"frequency grid must be a non-empty 1-D array, found shape {omega.shape}")
-    if not np.all(np.isfinite(omega)) or np.any(omega < 0):
-        raise ValueError("frequency grid must hold finite, non-negative frequencies (rad/s)")
+    bad = ~np.isfinite(omega) | (omega < 0)
+    if np.any(bad):
+        raise ModelError(f"frequency grid omega must hold finite, non-negative frequencies (rad/s), found "
+                         f"{omega[bad][:5].tolist()} at indices {np.flatnonzero(bad)[:5].tolist()}")
     if omega.size > 1 and np.any(np.diff(omega) <= 0):
-        raise ValueError("frequency grid must be strictly increasing")
+        raise ModelError(f"frequency grid omega must be strictly increasing, found a step down or repeat after "
+                         f"index {int(np.flatnonzero(np.diff(omega) <= 0)[0])}")
     return omega
 
 

@@ -162,3 +162,27 @@ def test_mussv_scales_extreme_matrices(c):
                                                          scaled.G / abs(c)), reference.upper, rtol=1e-7)
     np.testing.assert_allclose(mu_opt.verify_lower_bound(unit, blocks, scaled.perturbation * abs(c))[0],
                                reference.lower, rtol=1e-7)
+
+
+# item 5: frequency grids ------------------------------------------------------------------------------------
+def _uncertain_loop():
+    """N = [1; 1] [1 1]/(s + 1): one 1×1 complex Δ on the first channel, performance on the second."""
+    return control.ss([[-1.0]], [[1.0, 1.0]], [[1.0], [1.0]], np.zeros((2, 2))), [[1, 1]]
+
+
+_BAD_GRIDS = [([0.1, np.nan, 10.0], r"omega must hold finite, non-negative frequencies.*nan.*indices \[1\]"),
+              ([-1.0, 1.0, 10.0], r"omega must hold finite, non-negative frequencies.*-1\.0.*indices \[0\]"),
+              ([1.0, 0.5], r"omega must be strictly increasing"),
+              (["low", "high"], r"omega must be an array of numbers")]
+
+
+@pytest.mark.parametrize("omega, match", _BAD_GRIDS)
+@pytest.mark.parametrize("analysis", ["mu_sweep", "robstab", "wcgain"])
+def test_bad_frequency_grids_raise_a_named_error(analysis, omega, match):
+    N, blocks = _uncertain_loop()
+    call = {"mu_sweep": lambda: mu_opt.mu_sweep(N, blocks, omega),
+            "robstab": lambda: mu_opt.robstab((N, blocks), omega),
+            "wcgain": lambda: mu_opt.wcgain((N, blocks), omega)}[analysis]
+    with pytest.raises(mu_opt.MuOptError, match=match) as info:
+        call()
+    assert isinstance(info.value, ValueError)
