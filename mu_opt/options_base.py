@@ -4,7 +4,8 @@ Every options class of mu_opt is decorated with ``options_class``: an unknown ke
 arguments or a value its ``__post_init__`` cannot handle raise ``OptionsError`` naming the class, the key and
 the closest valid names, instead of a raw ``TypeError`` from the generated ``__init__``. Public functions that
 take ``options=`` call ``as_options`` (or ``cls.coerce``) once, so ``None``, an options object and a ``dict`` of
-field values are all accepted and anything else fails with the same kind of message.
+field values are all accepted and anything else fails with the same kind of message; functions that pass
+``**keywords`` on check them with ``check_keywords``.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from dataclasses import fields
 
 from .exceptions import MuOptError, OptionsError
 
-__all__ = ["options_class", "as_options", "unknown_name_message"]
+__all__ = ["options_class", "as_options", "check_keywords", "unknown_name_message"]
 
 _LISTED = 20
 """Most valid names an unknown-name message lists when none is close."""
@@ -39,6 +40,13 @@ def _closest(name: str, valid: list[str]) -> list[str]:
     extending = [v for v in valid if v.startswith(name)]
     similar = difflib.get_close_matches(name, valid, n=3)
     return list(dict.fromkeys(extending + similar))[:3]
+
+
+def check_keywords(owner: str, keywords, valid) -> None:
+    """``OptionsError`` naming ``owner``, the first key of ``keywords`` not in ``valid`` and the closest names."""
+    for key in keywords:
+        if key not in valid:
+            raise OptionsError(unknown_name_message(owner, "keyword", key, valid))
 
 
 def _field_names(cls) -> tuple[str, ...]:

@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from .blocks import Block, BlockStructure, as_block_structure
-from .exceptions import DimensionError, ModelError
+from .exceptions import DimensionError, ModelError, OptionsError
+from .options_base import check_keywords
 from .status import Status
 from .systems import is_stable
 
@@ -474,6 +475,17 @@ def _smallest_destabilizing(P, structure, nz, nw, mu, omega, t_max: float):
     return size, delta, w_c
 
 
+_SWEEP_ONLY = ("n_jobs", "refine", "rtol", "max_refinements", "infinity")
+"""``mu_sweep`` keywords that ``robstab`` passes on besides ``mussv``'s."""
+
+
+def _check_mu_options(owner: str, mu_options, sweep: bool = False) -> None:
+    """``OptionsError`` for a keyword that the μ engine (``mussv``, or ``mu_sweep`` with ``sweep``) does not take."""
+    from .mu.bounds import MUSSV_SETTINGS
+
+    check_keywords(owner, mu_options, ("method", "solver", "rng") + MUSSV_SETTINGS + (_SWEEP_ONLY if sweep else ()))
+
+
 def robstab(model, omega=None, *, blocks=None, regularize: float = 0.0, t_max: float = 10.0,
             **mu_options) -> RobustStabilityResult:
     """Robust stability margin (as MATLAB ``robstab``).
@@ -493,7 +505,8 @@ def robstab(model, omega=None, *, blocks=None, regularize: float = 0.0, t_max: f
     t_max : float
         Largest margin searched by the direct ray search (structures without full blocks).
     **mu_options
-        Passed to ``mu_sweep`` (``method``, ``rtol``, ``max_refinements``, …).
+        Passed to ``mu_sweep`` (``method``, ``rtol``, ``max_refinements``, …; an unknown keyword raises
+        ``OptionsError``).
 
     Returns
     -------
@@ -527,8 +540,9 @@ def robstab(model, omega=None, *, blocks=None, regularize: float = 0.0, t_max: f
     from .mu import mu_sweep
     from .systems import statespace_data
 
+    _check_mu_options("robstab", mu_options, sweep=True)
     if regularize < 0 or t_max <= 0:
-        raise ValueError(f"regularize ≥ 0 and t_max > 0 required, found {regularize}, {t_max}")
+        raise OptionsError(f"regularize ≥ 0 and t_max > 0 required, found {regularize}, {t_max}")
     P, structure, names, nz, nw, unc = _lft_of(model, blocks)
     A, B, C, D = statespace_data(P)
     nominal_stable = is_stable(A)
@@ -593,7 +607,8 @@ def wcgain(model, omega=None, *, blocks=None, rtol: float = 1e-3, max_bisections
         Number of frequencies (those with the largest upper bounds) where the μ lower bound and its
         perturbation are computed, at three levels of γ, to find the worst Δ.
     **mu_options
-        Passed to ``mussv`` (``method``, …).
+        Passed to ``mussv`` (``method``, ``solver``, ``rng``, ``fast_options``, …; an unknown keyword raises
+        ``OptionsError``).
 
     Returns
     -------
@@ -618,8 +633,9 @@ def wcgain(model, omega=None, *, blocks=None, rtol: float = 1e-3, max_bisections
     from .frequency import frequency_response
     from .mu import mussv
 
+    _check_mu_options("wcgain", mu_options)
     if rtol <= 0 or max_bisections < 1 or lower_points < 1:
-        raise ValueError(f"rtol > 0, max_bisections ≥ 1 and lower_points ≥ 1 required, found {rtol}, "
+        raise OptionsError(f"rtol > 0, max_bisections ≥ 1 and lower_points ≥ 1 required, found {rtol}, "
                          f"{max_bisections}, {lower_points}")
     P, structure, names, nz, nw, unc = _lft_of(model, blocks)
     p, m = P.noutputs - nz, P.ninputs - nw
@@ -801,7 +817,7 @@ def robgain(model, gamma: float, omega=None, *, blocks=None, k_max: float = 10.0
     lower_points : int
         Number of frequencies (the smallest certified k) where μ lower bounds give the attained level.
     **mu_options
-        Passed to ``mussv``.
+        Passed to ``mussv``, as in ``wcgain``.
 
     Returns
     -------
@@ -819,8 +835,9 @@ def robgain(model, gamma: float, omega=None, *, blocks=None, k_max: float = 10.0
     from .frequency import frequency_response
     from .mu import mussv
 
+    _check_mu_options("robgain", mu_options)
     if not gamma > 0 or not k_max > 0 or rtol <= 0 or max_bisections < 1:
-        raise ValueError(f"gamma > 0, k_max > 0, rtol > 0, max_bisections ≥ 1 required, found {gamma}, {k_max}, "
+        raise OptionsError(f"gamma > 0, k_max > 0, rtol > 0, max_bisections ≥ 1 required, found {gamma}, {k_max}, "
                          f"{rtol}, {max_bisections}")
     P, structure, names, nz, nw, unc = _lft_of(model, blocks)
     p, m = P.noutputs - nz, P.ninputs - nw

@@ -186,3 +186,18 @@ def test_bad_frequency_grids_raise_a_named_error(analysis, omega, match):
     with pytest.raises(mu_opt.MuOptError, match=match) as info:
         call()
     assert isinstance(info.value, ValueError)
+
+
+def test_unknown_mu_keywords_of_the_analyses_are_named():
+    N, blocks = _uncertain_loop()
+    omega = [0.0, 1.0, 10.0]
+    with pytest.raises(mu_opt.OptionsError, match=r"mu_sweep has no keyword 'fast_option'; did you mean 'fast_options'"):
+        mu_opt.mu_sweep(N, blocks, omega, fast_option={})
+    with pytest.raises(mu_opt.OptionsError, match=r"robstab has no keyword 'max_refinement'; did you mean"):
+        mu_opt.robstab((N, blocks), omega, max_refinement=2)
+    with pytest.raises(mu_opt.OptionsError, match=r"wcgain has no keyword 'n_jobs'"):
+        mu_opt.wcgain((N, blocks), omega, n_jobs=2)
+    with pytest.raises(mu_opt.OptionsError, match=r"robgain has no keyword 'metod'; did you mean 'method'"):
+        mu_opt.robgain((N, blocks), 2.0, omega, metod="fast")
+    with pytest.raises(mu_opt.OptionsError, match=r"LowerOptions has no option 'restart'"):
+        mu_opt.robstab((N, blocks), omega, lower_options={"restart": 2})

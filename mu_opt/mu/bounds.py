@@ -30,6 +30,8 @@ logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
 
 _METHODS = ("auto", "fast", "lmi")
+MUSSV_SETTINGS = ("fast_options", "lower_options", "solver_options")
+"""Keywords of ``mussv`` that ``mu_sweep`` and the robustness analyses pass on as given."""
 _SAFE_RANGE = (1e-30, 1e30)
 """Largest entries of M outside this range are scaled into it (by a power of two) before any bound is
 computed; the bounds were found unaffected by the size of M between about 1e-100 and 1e100."""

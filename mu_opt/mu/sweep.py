@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from ..exceptions import DimensionError, ModelError
+from ..exceptions import DimensionError, ModelError, OptionsError
 from ..frequency import (
     check_grid,
     closed_loop_response,
@@ -28,7 +28,8 @@ from ..frequency import (
     sample_time,
 )
 from ..interconnect import lft_lower_response
-from .bounds import mussv
+from ..options_base import check_keywords
+from .bounds import MUSSV_SETTINGS, mussv
 from .result import MuBounds, concatenate
 
 __all__ = ["high_frequency_limit", "mu_sweep"]
@@ -163,7 +164,8 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
         ``[inf]``); it is not merged into ``upper``/``peak_upper``, which stay those of the finite grid.
         Continuous-time systems only (ignored for a precomputed response and for discrete time).
     **options
-        Passed to ``mussv`` (``fast_options``, ``lower_options``, ``solver_options``).
+        Passed to ``mussv`` (``fast_options``, ``lower_options``, ``solver_options``; any other keyword raises
+        ``OptionsError``).
 
     Returns
     -------
@@ -177,7 +179,10 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
     DimensionError
         If a precomputed response does not match ``omega`` or a controller is given without channel counts.
     ModelError
-        If a plant and its controller do not share continuous time or one sampling time.
+        If a plant and its controller do not share continuous time or one sampling time, or ``omega`` is not
+        finite, non-negative and strictly increasing.
+    OptionsError
+        If ``rtol`` or ``max_refinements`` is out of range or a keyword is unknown.
     ValueError
         If a discrete-time grid goes beyond the Nyquist frequency π/dt.
 
@@ -190,7 +195,8 @@ def mu_sweep(system_or_response, blocks, omega=None, *, controller=None, n_meas:
     (True, True)
     """
     if rtol <= 0 or max_refinements < 0:
-        raise ValueError(f"rtol > 0 and max_refinements ≥ 0 required, found {rtol}, {max_refinements}")
+        raise OptionsError(f"rtol > 0 and max_refinements ≥ 0 required, found {rtol}, {max_refinements}")
+    check_keywords("mu_sweep", options, MUSSV_SETTINGS)
     kw = dict(method=method, solver=solver, lower=lower, **options)
     dt = None
     given = isinstance(system_or_response, np.ndarray) and system_or_response.ndim == 3
