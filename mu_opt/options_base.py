@@ -36,8 +36,8 @@ def unknown_name_message(owner: str, kind: str, name, valid) -> str:
 
 
 def _closest(name: str, valid: list[str]) -> list[str]:
-    """Up to three valid names: those extending ``name`` first, then difflib's closest."""
-    extending = [v for v in valid if v.startswith(name)]
+    """Up to three valid names: those extending ``name`` (of three or more letters) first, then difflib's."""
+    extending = [v for v in valid if v.startswith(name)] if len(name) >= 3 else []
     similar = difflib.get_close_matches(name, valid, n=3)
     return list(dict.fromkeys(extending + similar))[:3]
 
@@ -104,6 +104,16 @@ def as_options(value, cls, defaults=None):
     ------
     OptionsError
         ``value`` is of another type, or the mapping has an unknown key or a bad value.
+
+    Examples
+    --------
+    >>> from mu_opt import HinfOptions
+    >>> as_options({"method": "lmi"}, HinfOptions).method
+    'lmi'
+    >>> as_options({"metod": "lmi"}, HinfOptions)
+    Traceback (most recent call last):
+    ...
+    mu_opt.exceptions.OptionsError: HinfOptions has no option 'metod'; did you mean 'method'?
     """
     if isinstance(value, cls):
         return value
