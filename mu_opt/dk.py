@@ -118,8 +118,8 @@ def musyn(P, n_meas: int, n_con: int, blocks=None, options: MusynOptions | None 
     (0.333, 0)
     """
     t_start = time.perf_counter()
-    options = MusynOptions.coerce(options)
     P, blocks, options = _uncertain_arguments(P, n_meas, n_con, blocks, options)
+    options = MusynOptions.coerce(options)
     P, blocks, omega = _validate(P, n_meas, n_con, blocks, options)
     omega, resonances = _with_resonances(P, omega, options.resonance_damping)
     if resonances.size:
