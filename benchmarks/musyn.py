@@ -41,6 +41,7 @@ def _case(problem, options, note=""):
     return {
         "problem": problem.name, "note": note, "status": str(result.status),
         "peak_mu_upper": result.peak_mu_upper, "peak_mu_lower": result.peak_mu_lower,
+        "peak_mu_certified": result.peak_mu_certified,
         "peak_frequency": result.peak_frequency, "final_grid_points": int(result.omega.size),
         "synthesis_grid_points": int(result.best.omega.size),
         "controller_order": result.controller_order, "iterations": len(result.history),
@@ -63,6 +64,7 @@ def _design_case(problem, note=""):
     return {
         "problem": result.problem_name, "note": note, "status": str(result.status),
         "peak_mu_upper": result.peak_mu_upper, "peak_mu_lower": result.peak_mu_lower,
+        "peak_mu_certified": result.peak_mu_certified,
         "peak_frequency": result.peak_frequency, "final_grid_points": int(result.omega.size),
         "controller_order": result.controller_order, "wall_time": time.perf_counter() - t0,
         "timings": dict(result.timings), "design": {k: v for k, v in design.items() if k != "components"},
@@ -152,7 +154,8 @@ def main(argv=None) -> int:
         except Exception as exc:  # noqa: BLE001 - a benchmark records failures instead of stopping
             report["cases"][name] = {"error": f"{type(exc).__name__}: {exc}"}
         entry = report["cases"][name]
-        print(json.dumps({k: entry.get(k) for k in ("peak_mu_upper", "peak_mu_lower", "controller_order",
+        print(json.dumps({k: entry.get(k) for k in ("peak_mu_upper", "peak_mu_lower", "peak_mu_certified",
+                                                     "controller_order",
                                                      "iterations", "wall_time", "status", "error")}), flush=True)
     report["machine"] = {"python": sys.version.split()[0]}
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -206,7 +206,9 @@ def test_bad_options_fail_when_made(field, value):
 
 def test_options_must_be_musyn_options(axis1, no_iteration):
     with pytest.raises(mu_opt.OptionsError, match="MusynOptions"):
-        mu_opt.musyn(axis1.plant, 1, 1, axis1.blocks, options={"max_iterations": 3})
+        mu_opt.musyn(axis1.plant, 1, 1, axis1.blocks, options=mu_opt.HinfOptions())
+    with pytest.raises(mu_opt.OptionsError, match="max_iterations"):
+        mu_opt.musyn(axis1.plant, 1, 1, axis1.blocks, options={"max_iter": 3})
 
 
 def test_options_round_trip_through_dict():
