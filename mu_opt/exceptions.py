@@ -17,6 +17,7 @@ __all__ = [
     "MissingDependencyError",
     "OptionsError",
     "UnknownProblemError",
+    "DesignFormatError",
 ]
 
 
@@ -68,3 +69,13 @@ class UnknownProblemError(MuOptError, KeyError):
 
     def __str__(self) -> str:
         return str(self.args[0]) if self.args else ""
+
+
+class DesignFormatError(MuOptError, ValueError):
+    """A saved design folder is damaged, incomplete, of an unknown format or version, or inconsistent with itself
+    (the message names the file and the field, what was expected and what was found)."""
+
+    def __init__(self, message: str, file: str = "", field: str = ""):
+        super().__init__(message)
+        self.file = file
+        self.field = field
