@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import os
 import platform
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,18 +21,23 @@ from pathlib import Path
 import numpy as np
 
 from .blocks import BlockStructure, as_block_structure
+from .design_files import (DesignPathError, MissingDesignError, arrays_digest, check_output_folder, read_json,
+                           read_npz, write_files_atomically)
+from .design_validation import check_design
 from .dk_result import DScalings
-from .exceptions import ModelError
+from .exceptions import DesignFormatError, ModelError, MuOptError
 from .status import Status
 from .systems import as_statespace, statespace_data
 
-__all__ = ["DESIGN_FORMAT_VERSION", "LoadedDesign", "load_design", "save_design"]
+__all__ = ["DESIGN_FORMAT_VERSION", "LoadedDesign", "load_design", "save_design", "DesignPathError",
+           "MissingDesignError"]
 
-DESIGN_FORMAT_VERSION = 3
+DESIGN_FORMAT_VERSION = 4
 """Version of the saved-design format (incremented when keys are added): 2 added the G-scalings of D-G-K
 designs (``G_*`` arrays, ``g_scalings``) and the record of a problem's design function (``design``); 3 the
 all-frequency certificate (``peak_mu_certified``, ``certificate``) and the bounds of the limit ω → ∞
-(``mu_upper_infinity``, ``mu_lower_infinity``, ``final_*_infinity``)."""
+(``mu_upper_infinity``, ``mu_lower_infinity``, ``final_*_infinity``); 4 the digest of the arrays
+(``arrays_sha256``) that ties ``design.json`` to its ``design.npz``."""
 
 _JSON = "design.json"
 _NPZ = "design.npz"
@@ -102,55 +108,105 @@ class LoadedDesign:
 def save_design(result, folder) -> Path:
     """Write ``result`` to ``folder/design.json`` and ``folder/design.npz`` (folder created if missing).
 
+    The content is validated first (``mu_opt.design_validation.check_design``) and written atomically
+    (``mu_opt.design_files.write_files_atomically``): a refused, failing or interrupted save leaves any
+    design already in ``folder`` intact.
+
     Parameters
     ----------
     result : MusynResult or LoadedDesign
         A ``musyn`` result, or a design read by ``load_design`` (re-saved unchanged).
     folder : str or Path
+        A folder path (not empty, not an existing file).
 
     Returns
     -------
     Path
         The folder.
+
+    Raises
+    ------
+    DesignFormatError
+        If the design is invalid (NaN controller, blocks that do not fit the plant, …; the message names the
+        field); its subclass ``DesignPathError`` (also an ``OSError``) if ``folder`` is empty, an existing
+        file or not writable.
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_output_folder(folder, "folder")
     if isinstance(result, LoadedDesign):
         arrays, metadata = dict(result.arrays), dict(result.metadata)
-    else:
+    elif all(hasattr(result, name) for name in ("plant", "controller", "blocks", "history", "final_bounds")):
         arrays, metadata = _arrays(result), _metadata(result)
+    else:
+        raise DesignFormatError(f"save_design expects a MusynResult or a LoadedDesign, found "
+                                f"{type(result).__name__}", str(folder), "result")
     for key, value in arrays.items():
         if np.asarray(value).dtype == object:
-            raise ModelError(f"design array {key!r} is not numeric; saved designs hold numeric arrays only")
+            raise DesignFormatError(f"design array {key!r} is not numeric; saved designs hold numeric arrays only",
+                                    str(folder / _NPZ), key)
     metadata["arrays"] = sorted(arrays)
-    np.savez(folder / _NPZ, **arrays)
-    (folder / _JSON).write_text(json.dumps(metadata, indent=2, allow_nan=False, sort_keys=False) + "\n")
+    metadata["arrays_sha256"] = arrays_digest(arrays)
+    check_design(metadata, arrays, json_name=str(folder / _JSON), npz_name=str(folder / _NPZ),
+                 format_version=DESIGN_FORMAT_VERSION)
+    try:
+        text = json.dumps(metadata, indent=2, allow_nan=False, sort_keys=False) + "\n"
+    except (TypeError, ValueError) as exc:
+        raise DesignFormatError(f"{folder / _JSON}: metadata is not finite JSON ({exc})", str(folder / _JSON),
+                                "") from None
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        write_files_atomically(folder, {_NPZ: lambda stream: np.savez(stream, **arrays),
+                                        _JSON: lambda stream: stream.write(text.encode("utf-8"))})
+    except OSError as exc:
+        raise DesignPathError(f"{folder}: the design could not be written ({exc.strerror or exc}); any design "
+                              f"already there is unchanged", str(folder), "folder") from None
     return folder
 
 
 def load_design(folder) -> LoadedDesign:
-    """Read a design written by ``save_design``.
+    """Read a design written by ``save_design``, checking it first.
+
+    Every check of ``mu_opt.design_validation.check_design`` runs on what was read (format and version,
+    required arrays and their shapes against the plant's channels, blocks against P, finite values, status
+    values, agreement of the two files); docs/design_format.md "Validation" lists them.
 
     Raises
     ------
-    FileNotFoundError
-        If ``design.json`` or ``design.npz`` is missing.
-    ModelError
-        If a required key is missing or the format is not a mu_opt design.
+    MissingDesignError
+        If the folder, ``design.json`` or ``design.npz`` does not exist (also a ``FileNotFoundError``).
+    DesignFormatError
+        If a file is unreadable, damaged or inconsistent; the message names the file and the field
+        (``exc.file``, ``exc.field``).
     """
+    if folder is None or (isinstance(folder, (str, os.PathLike)) and not os.fspath(folder).strip()):
+        raise DesignPathError(f"load_design needs a design folder, found {folder!r}", "", "folder")
+    if not isinstance(folder, (str, os.PathLike)):
+        raise DesignPathError(f"load_design needs a folder path (str or Path), found {type(folder).__name__}", "",
+                              "folder")
     folder = Path(folder)
-    metadata = json.loads((folder / _JSON).read_text())
-    if metadata.get("format") != "mu_opt.design":
-        raise ModelError(f"{folder / _JSON} is not a mu_opt design (format={metadata.get('format')!r})")
-    with np.load(folder / _NPZ, allow_pickle=False) as data:
-        arrays = {k: data[k] for k in data.files}
-    required = ("P_A", "P_B", "P_C", "P_D", "n_meas", "n_con", "blocks", "K_A", "K_B", "K_C", "K_D", "omega",
-                "mu_upper", "mu_lower")
-    missing = [k for k in required if k not in arrays]
-    if missing:
-        raise ModelError(f"{folder / _NPZ} lacks the keys {missing}; expected at least {list(required)}")
+    if not folder.exists():
+        raise MissingDesignError(f"{folder}: no such design folder", str(folder), "folder")
+    if not folder.is_dir():
+        raise DesignPathError(f"{folder}: is a file, not a design folder (give the folder holding design.json "
+                              f"and design.npz)", str(folder), "folder")
+    json_path, npz_path = folder / _JSON, folder / _NPZ
+    metadata = read_json(json_path)
+    arrays = read_npz(npz_path)
+    check_design(metadata, arrays, json_name=str(json_path), npz_name=str(npz_path),
+                 format_version=DESIGN_FORMAT_VERSION)
+    expected = metadata.get("arrays_sha256")
+    if expected is not None and expected != arrays_digest(arrays):
+        raise DesignFormatError(f"{json_path}: field 'arrays_sha256' does not match {npz_path} (the two files come "
+                                f"from different saves, or design.npz was altered)", str(json_path), "arrays_sha256")
     for value in arrays.values():
         value.setflags(write=False)
+    try:
+        return _loaded(metadata, arrays)
+    except (MuOptError, ValueError, TypeError, KeyError, IndexError, np.linalg.LinAlgError) as exc:
+        raise DesignFormatError(f"{folder}: the design passed its checks but could not be rebuilt "
+                                f"({type(exc).__name__}: {exc})", str(folder), "") from exc
+
+
+def _loaded(metadata, arrays) -> LoadedDesign:
     scalings = None
     if all(f"D_{n}_A" in arrays for n in _SCALING_NAMES):
         systems = [_system(arrays, f"D_{n}") for n in _SCALING_NAMES]
@@ -160,8 +216,8 @@ def load_design(folder) -> LoadedDesign:
         plant=_system(arrays, "P"), controller=_system(arrays, "K"), n_meas=int(arrays["n_meas"]),
         n_con=int(arrays["n_con"]), blocks=as_block_structure(arrays["blocks"]), omega=arrays["omega"],
         mu_upper=arrays["mu_upper"], mu_lower=arrays["mu_lower"], scalings=scalings,
-        status=Status(metadata["status"]), peak_mu_upper=float(metadata["peak_mu_upper"]),
-        peak_mu_lower=float(metadata["peak_mu_lower"]), problem_name=metadata.get("problem", ""),
+        status=Status(metadata["status"]), peak_mu_upper=_float_or_nan(metadata["peak_mu_upper"]),
+        peak_mu_lower=_float_or_nan(metadata["peak_mu_lower"]), problem_name=metadata.get("problem", ""),
         history=tuple(metadata.get("history", ())), metadata=metadata, arrays=arrays,
         peak_mu_certified=_float_or_nan(metadata.get("peak_mu_certified")),
         mu_upper_infinity=_float_or_nan(metadata.get("mu_upper_infinity")),

@@ -143,8 +143,8 @@ def test_load_errors(tmp_path, design):
         mu_opt.load_design(tmp_path / "nothing")
     (tmp_path / "design.json").write_text(json.dumps({"format": "something else"}))
     np.savez(tmp_path / "design.npz", x=np.zeros(1))
-    with pytest.raises(mu_opt.ModelError, match="not a mu_opt design"):
+    with pytest.raises(mu_opt.DesignFormatError, match="not a mu_opt design"):
         mu_opt.load_design(tmp_path)
     (tmp_path / "design.json").write_text((folder / "design.json").read_text())
-    with pytest.raises(mu_opt.ModelError, match="lacks the keys"):
+    with pytest.raises(mu_opt.DesignFormatError, match="'P_A' is missing"):
         mu_opt.load_design(tmp_path)
