@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import contextlib
 import os
+import signal
 import tempfile
 import zipfile
 import zlib
@@ -131,8 +133,9 @@ def write_files_atomically(folder: Path, writers: Mapping[str, Callable]) -> Non
     """Write ``folder/name`` for each ``name → writer(binary file)`` in order, all or none replaced.
 
     Every file is first written and flushed to disk as a hidden temporary file in ``folder``; only when all
-    are complete are they moved into place, in the order given. On any failure (``KeyboardInterrupt``
-    included) the temporary files are removed and the existing files are left untouched.
+    are complete are they moved into place, in the order given, with SIGINT held back meanwhile (POSIX), so
+    Ctrl-C cannot split the moves. On any failure (``KeyboardInterrupt`` included) before the moves the
+    temporary files are removed and the existing files are left untouched.
     """
     temporary: dict[str, str] = {}
     try:
@@ -142,11 +145,26 @@ def write_files_atomically(folder: Path, writers: Mapping[str, Callable]) -> Non
                 writer(stream)
                 stream.flush()
                 os.fsync(stream.fileno())
-        for name in writers:
-            os.replace(temporary.pop(name), folder / name)
+        with _interrupts_deferred():
+            for name in writers:
+                os.replace(temporary.pop(name), folder / name)
     finally:
         for leftover in temporary.values():
             try:
                 os.remove(leftover)
             except OSError:
                 pass
+
+
+@contextlib.contextmanager
+def _interrupts_deferred():
+    """Hold SIGINT pending in this thread for the block (delivered when it ends); no-op where unsupported."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    previous = mask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, previous)

@@ -237,8 +237,12 @@ def _system(arrays, prefix):
 
 
 def _put_system(arrays, prefix, sys):
-    for m, x in zip("ABCD", statespace_data(sys)):
-        arrays[f"{prefix}_{m}"] = np.array(x, dtype=float)
+    try:
+        data = statespace_data(sys)
+    except ModelError:   # non-finite matrices: kept as they are, so that check_design names the field
+        data = [np.asarray(getattr(sys, m, np.zeros((0, 0)))) for m in "ABCD"]
+    for m, x in zip("ABCD", data):
+        arrays[f"{prefix}_{m}"] = np.array(x, dtype=complex if np.iscomplexobj(x) else float)
 
 
 def _arrays(result) -> dict:
