@@ -138,7 +138,7 @@ def test_unresolved_contradiction_is_reported_inaccurate(monkeypatch):
     inflate_first_solve(monkeypatch, 1.3)
     monkeypatch.setattr(synthesis, "_MAX_PROBES", 1)
     with pytest.warns(RuntimeWarning, match="only bracketed"):
-        result = hinfsyn(P, 1, 1)
+        result = hinfsyn(P, 1, 1, method="lmi")
     assert result.status is mu_opt.Status.INACCURATE
     assert result.controller is not None
     assert len(result.diagnostics["bounds"]["refinement"]["probes"]) == 1
@@ -273,9 +273,10 @@ def test_stalled_claim_with_failing_probes_is_inaccurate_by_the_regularized_ricc
     """As the stalled-claim test, but every LMI probe fails and (streak limit lifted) the failed probes close the
     bracket [4.3998, 4.4073] just below the stalled level: the ε-regularized Riccati γ-iteration supplies a level
     that some controller achieves (its central one), far below the LMI's best, so the result is INACCURATE
-    rather than SUCCESS (with the level of the single regularized test instead, 4.4073/1.01, it read SUCCESS)."""
+    rather than SUCCESS (with the level of the single regularized test instead, 4.4073/1.01, it read SUCCESS).
+    method="lmi": "auto" would keep the regularized Riccati controller itself."""
     P = singular_random_plant()
-    reference = hinfsyn(P, 1, 1)
+    reference = hinfsyn(P, 1, 1, method="lmi")
     stalled_claim_met_exactly(monkeypatch, 1.2)
     patched = synthesis.solve_lmi
 
@@ -288,7 +289,7 @@ def test_stalled_claim_with_failing_probes_is_inaccurate_by_the_regularized_ricc
     monkeypatch.setattr(synthesis, "solve_lmi", failing_probes)
     monkeypatch.setattr(synthesis, "_MAX_FAILED_STREAK", synthesis._MAX_PROBES)
     with pytest.warns(RuntimeWarning, match="Riccati tests are feasible"):
-        result = hinfsyn(P, 1, 1)
+        result = hinfsyn(P, 1, 1, method="lmi")
     bounds = result.diagnostics["bounds"]
     assert result.gamma > 1.1 * reference.gamma, "the stalled controller must be clearly suboptimal"
     lo, hi = bounds["refinement"]["bracket"]

@@ -85,3 +85,40 @@ def test_auto_reports_the_methods_it_tried():
     tried = result.diagnostics["methods_tried"]
     assert result.diagnostics["method"] in tried
     assert result.gamma == pytest.approx(min(tried.values()), rel=1e-9)
+
+
+
+def _sigma_from_parts(P, K, n_meas, n_con, omega):
+    """σ̄(F_l(P, K)(jω)) from python-control's P(jω) and K(jω), independent of mu_opt's evaluation: the ε-regularized
+    Riccati controller of NN9 has poles near −2e6, and the closed-loop realization (condition 5e16) gives σ̄ off by
+    4 % to 20 % depending on the BLAS kernel, in mu_opt, python-control and SLICOT alike."""
+    n_z = P.noutputs - n_meas
+    n_w = P.ninputs - n_con
+    values = []
+    for w in omega:
+        Pw, Kw = np.atleast_2d(P(1j * w)), np.atleast_2d(K(1j * w))
+        P11, P12, P21, P22 = Pw[:n_z, :n_w], Pw[:n_z, n_w:], Pw[n_z:, :n_w], Pw[n_z:, n_w:]
+        T = P11 + P12 @ Kw @ np.linalg.solve(np.eye(n_meas) - P22 @ Kw, P21)
+        values.append(np.linalg.norm(T, 2))
+    return np.array(values)
+
+
+@pytest.mark.parametrize("name", ["HE1", "AC7", "NN9", "UWV"])
+def test_auto_is_no_worse_than_either_method_where_d12_or_d21_is_singular(name):
+    """Rank-deficient D12/D21: the LMI alone can stall (INACCURATE) 1 % to 10× above the ε-regularized Riccati
+    controller (issue 11: HE1 0.0747 vs 0.0738, UWV 0.00137 vs 0.000141); "auto" then runs both and keeps the lower
+    verified γ (an LMI answer certified within its backoff 1.01 is kept as it is). Reference values: the two
+    methods run separately on the same plant; the reported γ is checked on a dense grid from P(jω), K(jω)."""
+    P, n_meas, n_con = compleib_plant(name)
+    auto = _quiet_hinfsyn(P, n_meas, n_con, method="auto")
+    assert auto.controller is not None
+    assert mu_opt.is_stable(mu_opt.lower_lft(P, auto.controller, n_meas, n_con).A)
+    alone = [_quiet_hinfsyn(P, n_meas, n_con, method=m) for m in ("lmi", "riccati")]
+    best = min(r.gamma for r in alone if r.controller is not None)
+    assert auto.gamma <= best * mu_opt.HinfOptions().backoff * (1 + 1e-3)
+    peak = auto.diagnostics["check"].peak_frequency
+    omega = np.unique(np.concatenate([np.logspace(-4, 5, 1500), [peak] if np.isfinite(peak) else []]))
+    sigma = _sigma_from_parts(P, auto.controller, n_meas, n_con, omega)
+    assert sigma.max() <= auto.gamma * (1 + 1e-3)
+    if np.isfinite(peak):
+        assert _sigma_from_parts(P, auto.controller, n_meas, n_con, [peak])[0] >= auto.gamma * (1 - 1e-3)

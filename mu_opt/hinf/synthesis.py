@@ -329,6 +329,40 @@ def _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOpti
     return tried
 
 
+def _auto_regularized_riccati(chosen, bounds, unresolved, shifted, unbalanced, plant, n_meas, n_con, D22,
+                              options: HinfOptions, deadline: float, attempts: list[dict], notes: list[str],
+                              assumptions, lower_bound: float):
+    """``method="auto"`` where the LMI ran alone (Riccati assumptions fail) and left no certified optimum: the
+    ε-regularized Riccati method too, and the lower verified γ of the two is kept (issue 11 item 3). On
+    COMPleib HE1 the LMI stalled at 0.07467 (INACCURATE) where the regularized Riccati controller achieves
+    0.07379. The result stays unresolved unless the kept controller closes the LMI's bracket.
+
+    Returns (riccati attempt, chosen, unresolved, conflict message).
+    """
+    attempt, candidate, records, conflict = _riccati_realizations(shifted, unbalanced, plant, n_meas, n_con, D22,
+                                                                  options, deadline, notes, assumptions,
+                                                                  lower_bound)
+    attempts.extend(records)
+    better = candidate is not None and candidate[2].stable and (
+        chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9))
+    if not better:
+        return attempt, chosen, unresolved, ""
+    notes.append(f"auto: the ε-regularized Riccati controller achieves {candidate[2].norm:.6g}"
+                 + (f", below the LMI's {chosen[2].norm:.6g}; kept" if chosen is not None else "; kept"))
+    refinement = bounds.get("refinement")
+    lo = refinement["bracket"][0] if refinement else lower_bound
+    hi = float(candidate[2].norm)
+    if refinement:
+        refinement["bracket"] = (float(lo), min(float(refinement["bracket"][1]), hi))
+    bounds["upper"] = hi
+    if unresolved and hi <= lo * max(options.backoff, 1 + options.gamma_tolerance):
+        unresolved = False
+        notes.append(f"auto: the bracket [{lo:.6g}, {hi:.6g}] is closed by the Riccati controller")
+    elif unresolved:
+        notes.append(f"auto: γ_opt is still only bracketed in [{lo:.6g}, {hi:.6g}]")
+    return attempt, candidate, unresolved, conflict
+
+
 _MAX_PROBES = 9
 """Bound on the LMI feasibility probes of one ``hinfsyn`` call (a 1e-3 bracket from a 10 % gap needs 7)."""
 
@@ -680,6 +714,11 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                 first_lmi = attempt
     chosen, bounds, unresolved = _cross_check(first_lmi, riccati_attempt, chosen, lower, assumptions, shifted, plant,
                                               n_meas, n_con, D22, options, deadline, attempts, notes)
+    if options.method == "auto" and riccati_attempt is None and time.monotonic() < deadline and (
+            chosen is None or unresolved or chosen[0].status is not Status.SUCCESS):
+        riccati_attempt, chosen, unresolved, riccati_conflict = _auto_regularized_riccati(
+            chosen, bounds, unresolved, shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
+            attempts, notes, assumptions, lower.value)
     tried = {}
     for record in attempts:
         if record.get("stable") and np.isfinite(record.get("achieved", np.inf)):
