@@ -14,8 +14,15 @@ from pathlib import Path
 __all__ = ["main", "build_parser"]
 
 
+class _Parser(argparse.ArgumentParser):
+    """An ``ArgumentParser`` whose usage errors are one line on stderr and exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="mu-opt", description="Robust control by μ-synthesis.")
+    parser = _Parser(prog="mu-opt", description="Robust control by μ-synthesis.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     sub.add_parser("list", help="list the registered problems (name, source, size)")
@@ -55,6 +62,8 @@ def _reproduce(args) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mu-opt`` console script."""
+    from .exceptions import MuOptError
+
     args = build_parser().parse_args(argv)
     try:
         if args.command == "list":
@@ -64,9 +73,15 @@ def main(argv: list[str] | None = None) -> int:
         from .solve_command import run_solve
 
         return run_solve(args)
-    except KeyError as exc:
-        print(f"mu-opt: {exc.args[0]}", file=sys.stderr)
+    except KeyError as exc:   # UnknownProblemError
+        print(f"mu-opt: {exc.args[0] if exc.args else exc}", file=sys.stderr)
         return 2
+    except MuOptError as exc:
+        print(f"mu-opt {args.command}: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mu-opt {args.command}: interrupted; nothing saved", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -14,15 +14,20 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["add_solve_arguments", "design_arguments", "options_from_arguments", "run_solve"]
+__all__ = ["add_solve_arguments", "design_arguments", "musyn_options_given", "one_line", "options_from_arguments",
+           "run_solve"]
 
 
 def add_solve_arguments(parser) -> None:
     """Add the ``solve`` options to an argparse parser."""
     from pathlib import Path
 
+    from .hinf.options import HINF_METHODS
+    from .solve_preflight import DSTEP_METHODS
+
     parser.add_argument("problem", help="registered problem name, see `mu-opt list`")
-    parser.add_argument("--out", required=True, type=Path, help="output folder for the saved design and figures")
+    parser.add_argument("--out", required=True,
+                        help="output folder for the saved design and figures (checked writable before the run)")
     parser.add_argument("--variant", default=None,
                         help="solve a variant of the problem (e.g. axis1 of three_rrr_paper); `mu-opt list` "
                              "and the problem's docs name them")
@@ -43,8 +48,8 @@ def add_solve_arguments(parser) -> None:
     parser.add_argument("--time-limit", type=float, default=None, help="wall-clock limit in seconds")
     parser.add_argument("--seed", type=int, default=0, help="seed of the lower-bound restarts (default 0)")
     parser.add_argument("--n-jobs", type=int, default=1, help="parallel workers for the μ bounds (default 1)")
-    parser.add_argument("--kstep-method", default="auto", help="hinfsyn method (default auto)")
-    parser.add_argument("--dstep-method", default="auto", help="mussv method (default auto)")
+    parser.add_argument("--kstep-method", default="auto", choices=HINF_METHODS, help="hinfsyn method (default auto)")
+    parser.add_argument("--dstep-method", default="auto", choices=DSTEP_METHODS, help="mussv method (default auto)")
     parser.add_argument("--final-points", type=int, default=None,
                         help="points of the final-analysis grid before adaptive refinement (default: the synthesis "
                              "grid)")
@@ -77,7 +82,7 @@ _MUSYN_ARGUMENTS = {"max_iterations": ("max_iterations", 10), "max_order": ("max
 """Command-line D-K settings: argument → (``MusynOptions`` field, default of the command)."""
 
 
-def _musyn_options_given(args) -> bool:
+def musyn_options_given(args) -> bool:
     """Whether any D-K setting was given on the command line (design functions keep their own otherwise)."""
     flags = ("omega_points", "target_mu", "time_limit", "grid_refinements", "max_scaled_order",
              "max_lmi_order", *_MUSYN_ARGUMENTS)
@@ -144,12 +149,16 @@ def design_arguments(pairs) -> dict:
 
 
 def run_solve(args) -> int:
-    """Run the ``solve`` subcommand; returns the exit code (0 when a design was written)."""
-    from .design_adapter import problem_design_function, run_design_function
-    from .dk import musyn_problem
+    """Run the ``solve`` subcommand; returns the exit code.
+
+    0 when a design was written; 2 for bad input, found before any computation (``prepare_solve``); 1 when
+    the computation failed; 130 after Ctrl-C (the best design so far saved with status ``interrupted`` when
+    one exists).
+    """
     from .exceptions import MuOptError
-    from .io import load_design, save_design
     from .problem import get_problem
+    from .solve_interrupt import InterruptGuard
+    from .solve_preflight import prepare_solve
 
     problem = get_problem(args.problem)
     if args.variant is not None:
@@ -160,36 +169,116 @@ def run_solve(args) -> int:
             return 2
         problem = problem.variants[args.variant]
     try:
-        use_design = not args.plain_musyn and problem_design_function(problem) is not None
-        if use_design and args.restart is not None:
-            print(f"mu-opt solve: --restart resumes a musyn run; problem {problem.name!r} is designed by its design "
-                  f"function — add --plain-musyn to restart musyn on its plant", file=sys.stderr)
-            return 2
-        if not use_design and args.design_arg:
-            print("mu-opt solve: --design-arg is for a problem's design function; this run is plain musyn",
-                  file=sys.stderr)
-            return 2
-        options = options_from_arguments(args, problem)
-        if use_design:
-            keywords = design_arguments(args.design_arg)
-            if args.reduce:
-                keywords.setdefault("reduce", True)
-            given = options if _musyn_options_given(args) else None
-            result = run_design_function(problem, options=given, final_omega_points=args.final_points, **keywords)
-        else:
-            initial = load_design(args.restart) if args.restart is not None else None
-            result = musyn_problem(problem, options, initial=initial)
+        plan = prepare_solve(args, problem)
     except MuOptError as exc:
-        print(f"mu-opt solve: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return 1
-    out = args.out
-    save_design(result, out)
+        print(f"mu-opt solve: {one_line(exc)}", file=sys.stderr)
+        return 2
+    with InterruptGuard() as guard:
+        try:
+            result = _compute(plan, problem, args, guard)
+        except MuOptError as exc:
+            print(f"mu-opt solve: {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
+            return 1
+        except KeyboardInterrupt:
+            print("mu-opt solve: interrupted before a first design was found; nothing saved", file=sys.stderr)
+            return 130
+        try:
+            return _write_outputs(result, plan, problem, args, guard)
+        except KeyboardInterrupt:   # in the instant before the writes defer Ctrl-C: write again, all deferred
+            guard.interrupted = True
+            with guard.deferred():
+                return _write_outputs(result, plan, problem, args, guard)
+
+
+def one_line(exc) -> str:
+    """The message of ``exc`` on one line."""
+    return " ".join(str(exc).split())
+
+
+def _compute(plan, problem, args, guard):
+    import dataclasses
+
+    from .design_adapter import run_design_function
+    from .dk import musyn_problem
+
+    options = dataclasses.replace(plan.options, callback=guard.stop_if_interrupted)
+    if plan.use_design:
+        return run_design_function(problem, options=options if plan.pass_options else None,
+                                   final_omega_points=args.final_points, **plan.keywords)
+    return musyn_problem(problem, options, initial=plan.initial)
+
+
+def _write_outputs(result, plan, problem, args, guard) -> int:
+    """Save the design, the figures and ``summary.txt``; Ctrl-C only skips the figures not yet written."""
+    from .exceptions import MuOptError
+    from .io import save_design
+    from .status import Status
+
+    out = plan.out
+    with guard.deferred():
+        if guard.interrupted:
+            result = _interrupted(result, "interrupted by the user (Ctrl-C)")
+        try:
+            save_design(result, out)
+        except MuOptError as exc:
+            print(f"mu-opt solve: {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
+            return 1
     analysed = _analysed_problem(problem, result)
     figures = []
     if not args.no_figures:
-        from .design_plots import write_design_figures
+        try:
+            figures = _write_figures(result, out, analysed, figures)
+        except KeyboardInterrupt:
+            guard.interrupted = True
+    with guard.deferred():
+        if guard.interrupted and result.status != Status.INTERRUPTED:
+            result = _interrupted(result, "interrupted by the user (Ctrl-C) while the figures were written")
+            save_design(result, out)
+        text = _summary_text(result, problem, analysed, figures)
+        _write_text(out / "summary.txt", text + "\n")
+        print(text)
+        print(f"written to {out.resolve()}")
+        if result.status == Status.INTERRUPTED:
+            print(f"mu-opt solve: interrupted; the best design so far is saved in {out} with status interrupted",
+                  file=sys.stderr)
+            return 130
+    return 0
 
-        figures = write_design_figures(result, out, problem=analysed)
+
+def _interrupted(result, note):
+    """``result`` with status ``interrupted`` and ``note`` in its message."""
+    import dataclasses
+
+    from .status import Status
+
+    if result.status == Status.INTERRUPTED:
+        return result
+    message = result.diagnostics.get("message", "")
+    diagnostics = dict(result.diagnostics, message=f"{note}; {message}" if message else note)
+    return dataclasses.replace(result, status=Status.INTERRUPTED, diagnostics=diagnostics)
+
+
+def _write_figures(result, out, analysed, written):
+    """Draw the figures in a hidden folder inside ``out`` and move each into place complete (``written``
+    collects the moved files, so an interrupt keeps the complete ones and no partial file)."""
+    import os
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from .design_plots import write_design_figures
+
+    staging = Path(tempfile.mkdtemp(prefix=".figures-", dir=out))
+    try:
+        for path in write_design_figures(result, staging, problem=analysed):
+            os.replace(path, out / path.name)
+            written.append(out / path.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return written
+
+
+def _summary_text(result, problem, analysed, figures) -> str:
     text = f"problem: {problem.name}\n{problem.source}\n"
     if analysed is not problem:
         text += f"analysed: {analysed.name}, blocks {analysed.blocks.to_matlab().tolist()}\n"
@@ -201,10 +290,13 @@ def run_solve(args) -> int:
         text += "\n\ndesign report:\n" + json.dumps(report, indent=2)
     if figures:
         text += "\n\nfigures:\n" + "\n".join(f"  {p.name}" for p in figures)
-    (out / "summary.txt").write_text(text + "\n")
-    print(text)
-    print(f"written to {out.resolve()}")
-    return 0
+    return text
+
+
+def _write_text(path, text) -> None:
+    from .design_files import write_files_atomically
+
+    write_files_atomically(path.parent, {path.name: lambda stream: stream.write(text.encode("utf-8"))})
 
 
 def _analysed_problem(problem, result):

@@ -49,7 +49,7 @@ def test_solve_errors(tmp_path, capsys):
     assert main(["solve", "three_rrr_paper", "--variant", "axis9", "--out", str(tmp_path)]) == 2
     assert "variants" in capsys.readouterr().err
     assert main(["solve", "three_rrr_paper", "--variant", "axis1", "--out", str(tmp_path),
-                 "--max-iterations", "0"]) == 1
+                 "--max-iterations", "0"]) == 2
     assert "max_iterations" in capsys.readouterr().err
 
 

@@ -59,14 +59,17 @@ def fake_registered():
 
 def test_design_function_is_used_and_saved(tmp_path, fake_registered, capsys):
     out = tmp_path / "fake"
+    # a key the design function does not take is refused before any work (issue 14), not dropped
+    assert main(["solve", "fake_design_problem", "--out", str(out), "--quiet", "--design-arg", "unknown=3"]) == 2
+    assert "has no keyword 'unknown'" in capsys.readouterr().err and not out.exists()
     assert main(["solve", "fake_design_problem", "--out", str(out), "--final-points", "40", "--quiet",
-                 "--design-arg", "gain=0.0", "--design-arg", "unknown=3"]) == 0
+                 "--design-arg", "gain=0.0"]) == 0
     meta = json.loads((out / "design.json").read_text())
     design = mu_opt.load_design(out)
     assert meta["problem"] == "fake/axis1_copy" and meta["design"]["analysed_variant"] == "axis1_copy"
     assert meta["design"]["function"].endswith("zero_design") and meta["design"]["report"] == {"passed": True,
                                                                                              "note": "fake"}
-    assert meta["design"]["keywords"] == {"gain": 0.0}          # `unknown` is not in the signature: dropped
+    assert meta["design"]["keywords"] == {"gain": 0.0}
     assert meta["best_iteration"] == -1 and meta["history"] == [] and meta["format_version"] >= 2
     assert design.controller_order == 0
     # K = 0: μ(ω) = |w1(jω)|, peak at the top of the grid (reference in the module docstring)
