@@ -25,7 +25,8 @@ __all__ = ["InterruptGuard"]
 class InterruptGuard:
     """Context manager installing the SIGINT handler of ``mu-opt solve`` (the previous one is restored).
 
-    Outside the main thread, where Python does not allow signal handlers, it does nothing but the flag.
+    Outside the main thread, where Python does not allow signal handlers, or when SIGINT is ignored, it
+    installs nothing.
     """
 
     def __init__(self):
@@ -34,7 +35,9 @@ class InterruptGuard:
         self._previous = None
 
     def __enter__(self) -> InterruptGuard:
-        if threading.current_thread() is threading.main_thread():
+        # a SIGINT ignored by the caller (``nohup``, a background job without job control) stays ignored
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is not signal.SIG_IGN):
             self._previous = signal.signal(signal.SIGINT, self._handle)
         return self
 
