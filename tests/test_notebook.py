@@ -1,8 +1,13 @@
-"""notebooks/three_rrr.ipynb runs end to end (nbclient, the venv's python3 kernel) and reaches the derived optimum."""
+"""Every notebook in notebooks/ runs end to end (nbclient, the venv's python3 kernel) and prints what it claims.
+
+Notebooks with known claims (``CLAIMS``) are also checked against their printed output; any other notebook
+must at least execute without an error.
+"""
 
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -12,7 +17,7 @@ nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "three_rrr.ipynb"
+NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
 
 def _kernel_env(tmp_path):
@@ -30,19 +35,60 @@ def _kernel_env(tmp_path):
     return env
 
 
-def test_notebook_executes(tmp_path, monkeypatch):
+def _executed_text(path, tmp_path, monkeypatch):
     env = _kernel_env(tmp_path)
     for key in ("JUPYTER_PATH", "PATH"):
         monkeypatch.setenv(key, env[key])
-    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                                     resources={"metadata": {"path": str(NOTEBOOK.parent)}})
+                                     resources={"metadata": {"path": str(path.parent)}})
     client.execute()
-    text = "\n".join(out.get("text", "") for cell in nb.cells if cell.cell_type == "code"
+    return "\n".join(out.get("text", "") for cell in nb.cells if cell.cell_type == "code"
                      for out in cell.get("outputs", []))
+
+
+def _check_three_rrr(text):
     # the designs reach the derived optimum 1/3 (see the notebook's section 2 and tests/test_dk.py)
     assert "axis1: peak mu 0.333" in text and "axis3: peak mu 0.333" in text
     assert "MIMO: peak mu 0.333" in text
     # the physical tracking design on the notebook's small grid meets issue 6 §4 (steps on the corners and
     # samples, mixed μ < 1 with per-axis performance blocks); the full design: tests/test_three_rrr_physical_design.py
     assert "specification met: True" in text
+
+
+def _value(text, pattern):
+    match = re.search(pattern, text)
+    assert match, f"notebook output lacks {pattern!r}"
+    return float(match.group(1))
+
+
+def _check_your_plant(text):
+    """The floors are analytic (docs/your_plant.md §2): |Wp(j∞)| = 0.95 for the mild noise weight (G strictly
+    proper, S(j∞) = 1) and 950·9.5/√(950² + 9.5²) = 9.4995 at ω = 0 for the demanding one (S + T = 1)."""
+    mild_floor, dc_floor = 0.95, 950 * 9.5 / (950 ** 2 + 9.5 ** 2) ** 0.5
+    assert "P: 5 states, parameters {'m': 1, 'k': 1, 'c': 1}" in text  # connect: each state and parameter once
+    mild = _value(text, r"mild: peak mu ([0-9.]+)")
+    mild_certified = _value(text, r"mild: peak mu [0-9.]+ \(lower [0-9.]+\), certified ([0-9.]+)")
+    assert mild_floor * (1 - 1e-4) <= mild <= mild_certified * (1 + 1e-6) and mild_certified < 1.0
+    assert "mild: reported peaks not below the sweep: True" in text
+    demanding = _value(text, r"demanding: peak mu ([0-9.]+)")
+    demanding_certified = _value(text, r"demanding: peak mu .*certified ([0-9.]+)")
+    assert dc_floor * (1 - 1e-4) <= demanding <= demanding_certified * (1 + 1e-6)
+    assert re.search(r"demanding: peak mu [0-9.]+ at 0 rad/s", text)  # the peak is at ω = 0
+    # a grid from 8e-3 rad/s alone misses the DC peak (issue 17 item 1: 2.05 reported before)
+    assert _value(text, r"grid from 8e-3 rad/s only: peak ([0-9.]+)") < 0.5 * dc_floor
+    assert "demanding: reported peaks not below the sweep: True" in text
+
+
+CLAIMS = {"three_rrr.ipynb": _check_three_rrr, "05_your_plant.ipynb": _check_your_plant}
+
+
+def test_every_notebook_is_covered():
+    assert NOTEBOOKS and {"three_rrr.ipynb", "05_your_plant.ipynb"} <= {p.name for p in NOTEBOOKS}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_notebook_executes(path, tmp_path, monkeypatch):
+    text = _executed_text(path, tmp_path, monkeypatch)
+    if path.name in CLAIMS:
+        CLAIMS[path.name](text)
