@@ -17,6 +17,8 @@ from .problem import *  # noqa: F401,F403
 from .mu import *  # noqa: F401,F403
 from .robust import *  # noqa: F401,F403
 from .hinf import *  # noqa: F401,F403
+from . import tunable  # noqa: F401
+from .hinfstruct import *  # noqa: F401,F403
 from .verify import *  # noqa: F401,F403
 from .fit import *  # noqa: F401,F403
 from .weights import *  # noqa: F401,F403
