@@ -248,3 +248,59 @@ def test_second_save_replaces_both_files(saved, tmp_path):
     mu_opt.save_design(dataclasses.replace(result, status=mu_opt.Status.INTERRUPTED), folder)
     assert mu_opt.load_design(folder).status == mu_opt.Status.INTERRUPTED
     assert sorted(p.name for p in folder.iterdir()) == ["design.json", "design.npz"]
+
+
+# property: whatever is done to a valid folder, load_design returns a design or raises DesignFormatError --------
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_VALUES = st.sampled_from([0.0, -1.0, 1.0, 2.5, np.nan, np.inf, -np.inf, 1e300, 99.0])
+
+
+@st.composite
+def _replacement_arrays(draw):
+    shape = tuple(draw(st.lists(st.integers(0, 4), max_size=3)))
+    dtype = draw(st.sampled_from(["float64", "int64", "complex128", "bool", "float32"]))
+    values = draw(st.lists(_VALUES, min_size=int(np.prod(shape)), max_size=int(np.prod(shape))))
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.array(values, dtype="float64").reshape(shape).astype(dtype) if dtype != "bool" else \
+            np.array(values, dtype="float64").reshape(shape) > 0
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(key=st.sampled_from(["P_A", "P_B", "P_D", "K_A", "K_C", "K_D", "n_meas", "n_con", "blocks", "omega",
+                            "mu_upper", "mu_lower", "final_D_left", "final_perturbation", "D_left_A",
+                            "D_right_inverse_D", "history_mu_fitted", "synthesis_omega", "mu_upper_infinity"]),
+       value=_replacement_arrays(), keep_digest=st.booleans())
+def test_any_replaced_array_loads_or_raises_design_format_error(key, value, keep_digest, saved, tmp_path_factory):
+    folder = _copy(saved, tmp_path_factory.mktemp("fuzz"))
+    if keep_digest:
+        _edit_npz(folder, _set(key, value))
+    else:
+        with np.load(folder / "design.npz") as data:
+            arrays = {k: data[k] for k in data.files}
+        arrays[key] = value
+        np.savez(folder / "design.npz", **arrays)
+    try:
+        design = mu_opt.load_design(folder)
+    except mu_opt.DesignFormatError as exc:
+        assert str(exc) and exc.file
+        return
+    # accepted: then it is a design whose parts fit together
+    assert design.controller.noutputs == design.n_con and design.controller.ninputs == design.n_meas
+    assert np.all(np.isfinite(design.controller.A)) and design.mu_upper.shape == design.omega.shape
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=st.sampled_from(["design.json", "design.npz"]), position=st.floats(0, 1),
+       garbage=st.binary(min_size=1, max_size=16))
+def test_any_corrupted_bytes_load_or_raise_design_format_error(name, position, garbage, saved, tmp_path_factory):
+    folder = _copy(saved, tmp_path_factory.mktemp("bytes"))
+    data = (folder / name).read_bytes()
+    at = int(position * (len(data) - 1))
+    (folder / name).write_bytes(data[:at] + garbage + data[at + len(garbage):])
+    try:
+        mu_opt.load_design(folder)
+    except mu_opt.DesignFormatError as exc:
+        assert str(exc) and (exc.file.endswith(name) or exc.file == str(folder))
