@@ -275,8 +275,8 @@ def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, re
             guards.append(_stability_guard(A_cl.shape[0]))
             objective = objective + guards[-1](casadi.vec(A_cl))
     g = casadi.vertcat(*constraints)
-    ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iterations, "tol": 1e-9,
-             "acceptable_tol": 1e-6, "mu_strategy": "adaptive"}
+    ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iterations, "tol": 1e-8,
+             "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive"}
     ipopt.update(options.ipopt)
     solver = casadi.nlpsol("hinfstruct", "ipopt", {"x": x, "f": objective, "g": g},
                            {"print_time": False, "ipopt": ipopt})

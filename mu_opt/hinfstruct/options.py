@@ -56,7 +56,7 @@ class HinfstructOptions:
     n_frequencies: int = 50
     max_rounds: int = 10
     tolerance: float = 1e-3
-    max_iterations: int = 150
+    max_iterations: int = 300
     stabilization_iterations: int = 300
     time_limit: float = 600.0
     ipopt: Any = None

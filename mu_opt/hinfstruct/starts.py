@@ -2,7 +2,8 @@
 
 A start that does not stabilize every plant is moved by minimizing the largest spectral abscissa
 α(θ) = max_i max Re λ(A_cl,i(θ)) with L-BFGS-B (gradient Re(wᴴ ∂A_cl v)/(wᴴ v) of a simple eigenvalue,
-w and v its left and right eigenvectors), stopped as soon as α ≤ −1e-3; Burke, Henrion, Lewis, Overton,
+w and v its left and right eigenvectors), stopped as soon as α ≤ −1e-3, from the start and, where that fails,
+from three seeded perturbations of it; Burke, Henrion, Lewis, Overton,
 "HIFOO — a MATLAB package for fixed-order controller design and H∞ optimization", IFAC ROCOND 2006, sec. 3.
 """
 
@@ -18,6 +19,17 @@ STABILIZATION_TARGET = -1e-3
 """Spectral abscissa at which the stabilization phase stops."""
 
 
+_ATTEMPTS = 4
+"""Descents tried: from the start, then from three perturbations of it (a start such as all-zero PID gains is a
+saddle of the abscissa, where the gradient vanishes)."""
+
+_TRUST = 10.0
+"""Each descent stays within θ₀ ± 10·(1 + |θ₀|) (and the block's bounds): no jump to a far, degenerate point."""
+
+_NOT_FINITE = 1e10
+"""Abscissa reported where the closed-loop matrix is not finite (the descent backs off)."""
+
+
 class _Stabilized(Exception):
     def __init__(self, theta):
         super().__init__()
@@ -31,6 +43,8 @@ def _abscissa_and_gradient(jacobian_functions, theta):
         vec_a = np.array(vec_a, dtype=float).ravel()
         n = int(round(np.sqrt(vec_a.size)))
         A = vec_a.reshape(n, n, order="F")
+        if not np.all(np.isfinite(A)):
+            return _NOT_FINITE, np.zeros(theta.size)
         ev, left, right = scipy.linalg.eig(A, left=True, right=True)
         k = int(np.argmax(ev.real))
         if ev[k].real <= worst:
@@ -61,13 +75,18 @@ def stabilize(functions, plants, theta: np.ndarray, lower: np.ndarray, upper: np
 
     if not np.any(free):
         return theta, functions.stabilizes(plants, theta)
-    bounds = list(zip(np.where(np.isfinite(lower[free]), lower[free], None),
-                      np.where(np.isfinite(upper[free]), upper[free], None)))
-    try:
-        scipy.optimize.minimize(objective, theta[free], jac=True, method="L-BFGS-B", bounds=bounds,
-                                options={"maxiter": max_iterations, "maxfun": 4 * max_iterations})
-    except _Stabilized as done:
-        return done.theta, True
+    rng = np.random.default_rng(0)
+    for attempt in range(_ATTEMPTS):
+        z0 = theta[free] if attempt == 0 else theta[free] + 0.1 * (1 + np.abs(theta[free])) * \
+            rng.standard_normal(int(free.sum()))
+        z0 = np.clip(z0, lower[free], upper[free])
+        box = _TRUST * (1 + np.abs(z0))
+        bounds = list(zip(np.maximum(lower[free], z0 - box), np.minimum(upper[free], z0 + box)))
+        try:
+            scipy.optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", bounds=bounds,
+                                    options={"maxiter": max_iterations, "maxfun": 4 * max_iterations})
+        except _Stabilized as done:
+            return done.theta, True
     return theta, False
 
 

@@ -20,7 +20,7 @@ import warnings
 
 import numpy as np
 
-from ..exceptions import DimensionError, ModelError, StructureError
+from ..exceptions import DimensionError, ModelError, MuOptError, StructureError
 from ..status import Status
 from ..systems import as_statespace, partition_plant
 from ..tunable import as_structure
@@ -129,7 +129,6 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
     omega, responses = plant_responses(state.systems,
                                        initial_frequencies(span, options.n_frequencies, state.allow_zero))
     best_theta, (best_gamma, _, peaks) = theta, state.exact(theta)
-    best_grid = state.grid_value(theta, omega, responses)
     iterations, converged, message, rounds = 0, False, "", 0
     for rounds in range(1, options.max_rounds + 1):
         if time.perf_counter() > deadline:
@@ -147,11 +146,11 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
         grid = state.grid_value(candidate, omega, responses)
         logger.debug("%s start, round %d: grid %.6g, exact %.6g (%s)", kind, rounds, grid, gamma,
                      solution.return_status)
-        if gamma <= best_gamma:
-            best_theta, best_gamma, best_grid = candidate, gamma, grid
+        agrees = gamma - grid <= options.tolerance * gamma
+        if gamma <= best_gamma * (1 + (options.tolerance if agrees else 0.0)):
+            best_theta, best_gamma = candidate, gamma
         theta = candidate
-        if gamma - grid <= options.tolerance * gamma:
-            converged = True
+        if agrees:
             break
         K = state.structure.to_statespace(theta)
         dense_values = sigma_max(dense_responses, K, dense_omega, state.n_meas, state.n_con)
@@ -160,10 +159,13 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
     else:
         message = f"grid value and exact norm still differ by more than {options.tolerance:g} after " \
                   f"{options.max_rounds} rounds"
+    best_grid = state.grid_value(best_theta, omega, responses)
+    converged = best_gamma - best_grid <= options.tolerance * best_gamma
     return record(best_gamma, best_grid, True, iterations, rounds, converged, message, best_theta), omega
 
 
-def _starting_points(structure, systems, n_meas, n_con, options: HinfstructOptions, timings):
+def _starting_points(structure, systems, n_meas, n_con, options: HinfstructOptions, timings, skipped):
+    """The (kind, θ) starts; a start that cannot be made is appended to ``skipped`` as (kind, reason)."""
     points = []
     if options.initial is not None:
         initial = np.asarray(options.initial, dtype=float)
@@ -176,11 +178,17 @@ def _starting_points(structure, systems, n_meas, n_con, options: HinfstructOptio
         began = time.perf_counter()
         from ..hinf import hinfsyn
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            full = hinfsyn(systems[0], n_meas, n_con)
-        if full.controller is not None:
-            points.append(("full_order", structure.project(full.controller)))
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                full = hinfsyn(systems[0], n_meas, n_con)
+        except MuOptError as error:
+            skipped.append(("full_order", f"hinfsyn failed: {error}"))
+        else:
+            if full.controller is not None:
+                points.append(("full_order", structure.project(full.controller)))
+            else:
+                skipped.append(("full_order", f"hinfsyn returned no controller ({full.status})"))
         timings["full_order"] = time.perf_counter() - began
     base = points[0][1]
     for theta in random_starts(base, structure.fixed, structure.lower, structure.upper, options.n_random_starts,
@@ -236,9 +244,13 @@ def hinfstruct(P, n_meas: int, n_con: int, structure, *, options=None) -> Hinfst
         raise StructureError(f"structure {structure.name!r} has no parameters to tune")
     timings = {"full_order": 0.0}
     deadline = began + options.time_limit
-    points = _starting_points(structure, systems, n_meas, n_con, options, timings)
+    skipped: list[tuple[str, str]] = []
+    points = _starting_points(structure, systems, n_meas, n_con, options, timings, skipped)
     state = _Exchange(systems, plants, structure, n_meas, n_con, options)
-    records, grids = [], []
+    records = [StartRecord(kind=kind, gamma=np.inf, gamma_grid=np.inf, stable=False, stabilized=False, iterations=0,
+                           rounds=0, converged=False, time=0.0, message=reason, theta=structure.initial.copy())
+               for kind, reason in skipped]
+    grids = [np.zeros(0) for _ in records]
     for kind, theta in points:
         if time.perf_counter() > deadline:
             break
