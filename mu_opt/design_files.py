@@ -10,9 +10,9 @@ file.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
-import contextlib
 import os
 import signal
 import tempfile

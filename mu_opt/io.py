@@ -21,8 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from .blocks import BlockStructure, as_block_structure
-from .design_files import (DesignPathError, MissingDesignError, arrays_digest, check_output_folder, read_json,
-                           read_npz, write_files_atomically)
+from .design_files import (
+    DesignPathError,
+    MissingDesignError,
+    arrays_digest,
+    check_output_folder,
+    read_json,
+    read_npz,
+    write_files_atomically,
+)
 from .design_validation import check_design
 from .dk_result import DScalings
 from .exceptions import DesignFormatError, ModelError, MuOptError

@@ -209,7 +209,8 @@ def _compute(plan, problem, args, guard):
 
 
 def _write_outputs(result, plan, problem, args, guard) -> int:
-    """Save the design, the figures and ``summary.txt``; Ctrl-C only skips the figures not yet written."""
+    """Save the design, the figures and ``summary.txt``; after Ctrl-C (before or during them) no figure is
+    drawn or left half-written, and the design is saved with status ``interrupted``."""
     from .exceptions import MuOptError
     from .io import save_design
     from .status import Status
@@ -225,7 +226,7 @@ def _write_outputs(result, plan, problem, args, guard) -> int:
             return 1
     analysed = _analysed_problem(problem, result)
     figures = []
-    if not args.no_figures:
+    if not args.no_figures and result.status != Status.INTERRUPTED:   # after Ctrl-C: stop, draw nothing
         try:
             figures = _write_figures(result, out, analysed, figures)
         except KeyboardInterrupt:

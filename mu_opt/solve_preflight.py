@@ -58,7 +58,7 @@ def prepare_solve(args, problem) -> SolvePlan:
     from .design_adapter import problem_design_function
     from .design_files import check_output_folder
     from .exceptions import OptionsError
-    from .solve_command import musyn_options_given, design_arguments, options_from_arguments
+    from .solve_command import design_arguments, musyn_options_given, options_from_arguments
 
     out = check_output_folder(args.out, "--out")
     if args.omega_points is not None and args.omega_points < 2:
@@ -100,11 +100,9 @@ def _check_design_keywords(found, keywords) -> None:
 
 def _restart_design(folder, problem):
     """The ``--restart`` design, loaded and checked against the problem's channels and blocks."""
-    from .exceptions import OptionsError
+    from .exceptions import DesignFormatError, OptionsError
     from .io import load_design
     from .systems import as_statespace
-
-    from .exceptions import DesignFormatError
 
     try:
         design = load_design(folder)
