@@ -110,6 +110,15 @@ def steps(G, K, n=20, seed=0):
             "overshoot_percent": [min(overshoot), max(overshoot)]}
 
 
+def _musyn_reduce(P):
+    """musyn's own reduction (MusynOptions(reduce=True)): what it keeps and what its final analysis reports."""
+    result = mu_opt.musyn(P, 1, 1, mu_opt.MusynOptions(reduce=True))
+    return {"controller_order": result.controller_order, "peak_mu_upper": result.peak_mu_upper,
+            "peak_mu_lower": result.peak_mu_lower, "peak_mu_certified": result.peak_mu_certified,
+            "peak_frequency": result.peak_frequency, "reduction": dict(result.reduction),
+            "independent_sweep": independent_sweep(result.plant, result.blocks, result.controller)}
+
+
 def run(name):
     G = uncertain_model()
     P = generalized_plant(G, NOISE_WEIGHTS[name])
@@ -177,6 +186,7 @@ def run(name):
                       "status": str(reduced.status),
                       "sweep_with_its_poles": reduced_sweep(result, reduced.controller)},
         "saved": saved,
+        "musyn_reduce": _musyn_reduce(P) if name == "demanding" else None,
     }
 
 
