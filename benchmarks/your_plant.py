@@ -116,7 +116,8 @@ def _musyn_reduce(P):
     return {"controller_order": result.controller_order, "peak_mu_upper": result.peak_mu_upper,
             "peak_mu_lower": result.peak_mu_lower, "peak_mu_certified": result.peak_mu_certified,
             "peak_frequency": result.peak_frequency, "reduction": dict(result.reduction),
-            "independent_sweep": independent_sweep(result.plant, result.blocks, result.controller)}
+            "independent_sweep": independent_sweep(result.plant, result.blocks, result.controller),
+            "sweep_with_its_poles": reduced_sweep(result, result.controller)}
 
 
 def run(name):
