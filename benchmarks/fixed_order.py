@@ -6,13 +6,17 @@ values; ``StateSpace`` of order 1 and 2 (γ must not increase with the order); f
 SLICOT AB13DD (``control.linfnorm``) on the state-space closed loop. Writes
 ``benchmarks/results/fixed_order.{json,md}`` and prints the table.
 
-    python benchmarks/fixed_order.py [--quick]
+    python benchmarks/fixed_order.py [--quick] [--processes 2]
+
+Seconds are wall-clock on a shared 2-core machine with the cases run two at a time: read them as an order of
+magnitude.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import platform
 import time
 import warnings
@@ -34,7 +38,7 @@ PUBLISHED_STATIC = {
 """(hinfstruct, HIFOO) static output-feedback γ: Apkarian & Noll, IEEE TAC 51(1), 2006, Table II; Burke,
 Henrion, Lewis, Overton, IFAC ROCOND 2006 (HIFOO), COMPleib results; AC4, NN2, HE1 from the same tables."""
 
-CASES = [("AC15", "gain"), ("HE4", "gain"), ("AC4", "gain"), ("NN2", "gain"), ("HE1", "gain"),
+CASES = [("HE4", "gain"), ("AC15", "gain"), ("AC4", "gain"), ("NN2", "gain"), ("HE1", "gain"),
          ("AC4", 1), ("AC4", 2), ("NN2", 1), ("NN2", 2), ("HE1", 1), ("AC4", "full"), ("NN2", "full")]
 QUICK = [("AC4", "gain"), ("NN2", "gain"), ("AC4", 1), ("AC4", "full")]
 
@@ -67,6 +71,10 @@ def run_case(name: str, kind) -> dict:
     return row
 
 
+def _run(case) -> dict:
+    return run_case(*case)
+
+
 def _markdown(rows) -> str:
     lines = ["| problem | structure | γ (exact) | γ AB13DD | grid value | reference | status | s | time per start (s) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
@@ -83,12 +91,14 @@ def _markdown(rows) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="four small cases only")
+    parser.add_argument("--processes", type=int, default=2, help="cases run in parallel (default 2)")
     args = parser.parse_args()
     rows = []
-    for name, kind in QUICK if args.quick else CASES:
-        rows.append(run_case(name, kind))
-        print(f"{name:5s} {str(kind):5s} γ = {rows[-1]['gamma']:.5g} ({rows[-1]['status']}, "
-              f"{rows[-1]['seconds']:.1f} s)", flush=True)
+    with multiprocessing.Pool(args.processes) as pool:
+        for row in pool.imap(_run, QUICK if args.quick else CASES):
+            rows.append(row)
+            print(f"{row['problem']:5s} {row['structure']:5s} γ = {row['gamma']:.5g} ({row['status']}, "
+                  f"{row['seconds']:.1f} s)", flush=True)
     RESULTS.mkdir(exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(), "casadi": __import__("casadi").__version__}
     (RESULTS / "fixed_order.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1, default=float))

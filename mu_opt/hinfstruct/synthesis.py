@@ -38,6 +38,10 @@ logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
 
 
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+"""IPOPT statuses after which a round may end the exchange (otherwise the next round continues from its point)."""
+
+
 def _plant_data(P, n_meas: int, n_con: int) -> PlantData:
     p = partition_plant(P, n_meas, n_con)
     D = np.block([[p.D11, p.D12], [p.D21, p.D22]])
@@ -146,11 +150,12 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
         grid = state.grid_value(candidate, omega, responses)
         logger.debug("%s start, round %d: grid %.6g, exact %.6g (%s)", kind, rounds, grid, gamma,
                      solution.return_status)
-        agrees = gamma - grid <= options.tolerance * gamma
+        agrees = gamma - grid <= options.tolerance * gamma and solution.return_status in _SOLVED
         if gamma <= best_gamma * (1 + (options.tolerance if agrees else 0.0)):
             best_theta, best_gamma = candidate, gamma
         theta = candidate
         if agrees:
+            converged = True
             break
         K = state.structure.to_statespace(theta)
         dense_values = sigma_max(dense_responses, K, dense_omega, state.n_meas, state.n_con)
@@ -160,7 +165,7 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
         message = f"grid value and exact norm still differ by more than {options.tolerance:g} after " \
                   f"{options.max_rounds} rounds"
     best_grid = state.grid_value(best_theta, omega, responses)
-    converged = best_gamma - best_grid <= options.tolerance * best_gamma
+    converged = converged or best_gamma - best_grid <= options.tolerance * best_gamma
     return record(best_gamma, best_grid, True, iterations, rounds, converged, message, best_theta), omega
 
 
