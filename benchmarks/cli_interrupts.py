@@ -68,6 +68,29 @@ def inspect_output(out):
     return found
 
 
+def summarize(problem, reference, runs) -> dict:
+    """Counts over the runs (a SIGINT exit, -2, is what a shell reports as status 130 too)."""
+    interrupted = [r for r in runs if r["interrupted"]]
+    after_first = [r for r in interrupted if r["iterations_printed"] >= 1]
+    return {
+        "problem": problem, "runs": len(runs), "uninterrupted_wall": reference["wall"],
+        "interrupted": len(interrupted),
+        "exit_130": sum(r["exit"] == 130 for r in interrupted),
+        "killed_by_sigint": sum(r["exit"] == -2 for r in interrupted),
+        "max_seconds_to_exit": max((r["seconds_to_exit"] for r in interrupted), default=None),
+        "after_first_iteration": len(after_first),
+        "after_first_exit_130": sum(r["exit"] == 130 for r in after_first),
+        "after_first_max_seconds_to_exit": max((r["seconds_to_exit"] for r in after_first), default=None),
+        "after_first_saved_interrupted_and_loads": sum(r.get("status") == "interrupted" and r.get("loads", False)
+                                                       and r["summary"] for r in after_first),
+        "before_first_iteration_nothing_saved": sum(not r["design_saved"] for r in interrupted
+                                                    if r["iterations_printed"] == 0),
+        "tracebacks": sum(r["traceback"] for r in runs),
+        "tracebacks_during_startup_imports": sum(r["during_startup"] for r in runs),
+        "leftover_files": sum(bool(r["leftovers"]) for r in runs),
+    }
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", default="skogestad_distillation")
@@ -88,22 +111,7 @@ def main(argv=None):
             print(json.dumps({k: record[k] for k in ("delay", "exit", "seconds_to_exit", "iterations_printed",
                                                      "status", "summary", "traceback", "leftovers") if k in record}),
                   flush=True)
-    interrupted = [r for r in runs if r["interrupted"]]
-    after_first = [r for r in interrupted if r["iterations_printed"] >= 1]
-    summary = {
-        "problem": args.problem, "runs": len(runs), "uninterrupted_wall": reference["wall"],
-        "interrupted": len(interrupted),
-        "exit_130": sum(r["exit"] == 130 for r in interrupted),
-        "max_seconds_to_exit": max((r["seconds_to_exit"] for r in interrupted), default=None),
-        "after_first_iteration": len(after_first),
-        "after_first_saved_interrupted_and_loads": sum(r.get("status") == "interrupted" and r.get("loads", False)
-                                                       and r["summary"] for r in after_first),
-        "before_first_iteration_nothing_saved": sum(not r["design_saved"] for r in interrupted
-                                                    if r["iterations_printed"] == 0),
-        "tracebacks": sum(r["traceback"] for r in runs),
-        "tracebacks_during_startup_imports": sum(r["during_startup"] for r in runs),
-        "leftover_files": sum(bool(r["leftovers"]) for r in runs),
-    }
+    summary = summarize(args.problem, reference, runs)
     args.out.write_text(json.dumps({"summary": summary, "reference": reference, "runs": runs}, indent=2) + "\n")
     print(json.dumps(summary, indent=2))
 

@@ -10,10 +10,13 @@ What is checked (docs/design_format.md, "Validation"):
   n×2 structure whose M shape (Σc, Σr) equals P's performance channels (n_z, n_w), K maps n_meas → n_con;
 - the plant, the controller, the fitted D- and G-scalings and the final D/G scalings are finite;
 - ``omega`` is a finite, nonnegative, non-decreasing 1-D grid and ``mu_upper``/``mu_lower`` have its length
-  (no negative bounds); the history tables have one row per ``history`` entry and one column per point of
-  ``synthesis_omega``;
+  (finite, no negative bounds); the history tables have one row per ``history`` entry and one column per point
+  of ``synthesis_omega``;
 - ``status`` (and ``g_scalings.status``) is a ``Status`` value, the peaks are numbers or null, the json's
   ``n_meas``, ``n_con``, ``blocks`` and ``arrays`` agree with the npz.
+
+The files themselves (readable, JSON, zip) and the ``arrays_sha256`` digest are checked by
+``mu_opt.design_files`` and ``load_design``.
 """
 
 from __future__ import annotations

@@ -109,10 +109,11 @@ def test_interrupt_swallowed_in_a_fit_still_stops_the_run(tmp_path, monkeypatch)
     fit = _on_call(mu_opt.fit.fit_dscales, 1, swallow=True)
     monkeypatch.setattr(mu_opt.fit, "fit_dscales", fit)
     out = tmp_path / "design"
-    assert main(["solve", *FAST, "--no-figures", "--out", str(out)]) == 130
+    assert main(["solve", *FAST, "--out", str(out)]) == 130
     design = _check_interrupted_design(out)
     # stopped after the iteration whose fit swallowed the interrupt, not after the 3 allowed
     assert len(design.history) == 1
+    assert not list(out.glob("*.png"))                 # after Ctrl-C no figure is drawn
 
 
 def test_interrupt_before_any_design_saves_nothing(tmp_path, monkeypatch, capsys):
