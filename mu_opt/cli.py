@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mu-opt {args.command}: {type(exc).__name__}: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"mu-opt {args.command}: interrupted; nothing saved", file=sys.stderr)
+        note = "; nothing saved" if args.command == "solve" else ""   # solve's own handler saves designs
+        print(f"mu-opt {args.command}: interrupted{note}", file=sys.stderr)
         return 130
 
 
