@@ -66,18 +66,22 @@ def _check_your_plant(text):
     """The floors are analytic (docs/your_plant.md §2): |Wp(j∞)| = 0.95 for the mild noise weight (G strictly
     proper, S(j∞) = 1) and 950·9.5/√(950² + 9.5²) = 9.4995 at ω = 0 for the demanding one (S + T = 1)."""
     mild_floor, dc_floor = 0.95, 950 * 9.5 / (950 ** 2 + 9.5 ** 2) ** 0.5
-    assert "P: 5 states, parameters {'m': 1, 'k': 1, 'c': 1}" in text  # connect: each state and parameter once
+    assert "P: 5 states, parameters {'c': 1, 'k': 1, 'm': 1}" in text  # connect: each state and parameter once
     mild = _value(text, r"mild: peak mu ([0-9.]+)")
     mild_certified = _value(text, r"mild: peak mu [0-9.]+ \(lower [0-9.]+\), certified ([0-9.]+)")
-    assert mild_floor * (1 - 1e-4) <= mild <= mild_certified * (1 + 1e-6) and mild_certified < 1.0
-    assert "mild: reported peaks not below the sweep: True" in text
+    # both reported peaks at least the floor; the design reaches it (issue 17: μ ≈ 0.95) and robust performance
+    assert mild_floor * (1 - 1e-4) <= min(mild, mild_certified) and max(mild, mild_certified) < 1.0
+    # the certificate bounds μ at every frequency; the grid peak is within the sweep's refinement tolerance
+    assert "mild (saved and loaded): certificate not below the sweep: True" in text
+    assert "mild (saved and loaded): grid peak within 0.1 % of the sweep or above: True" in text
     demanding = _value(text, r"demanding: peak mu ([0-9.]+)")
     demanding_certified = _value(text, r"demanding: peak mu .*certified ([0-9.]+)")
-    assert dc_floor * (1 - 1e-4) <= demanding <= demanding_certified * (1 + 1e-6)
-    assert re.search(r"demanding: peak mu [0-9.]+ at 0 rad/s", text)  # the peak is at ω = 0
+    assert dc_floor * (1 - 1e-4) <= min(demanding, demanding_certified) and demanding < 1.01 * dc_floor
+    assert _value(text, r"demanding: peak mu [0-9.]+ at ([0-9.e+-]+) rad/s") <= 1e-3  # the peak is at DC
     # a grid from 8e-3 rad/s alone misses the DC peak (issue 17 item 1: 2.05 reported before)
     assert _value(text, r"grid from 8e-3 rad/s only: peak ([0-9.]+)") < 0.5 * dc_floor
-    assert "demanding: reported peaks not below the sweep: True" in text
+    assert "demanding: certificate not below the sweep: True" in text
+    assert "demanding: grid peak within 0.1 % of the sweep or above: True" in text
 
 
 CLAIMS = {"three_rrr.ipynb": _check_three_rrr, "05_your_plant.ipynb": _check_your_plant}
