@@ -279,7 +279,7 @@ def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, re
              "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive"}
     ipopt.update(options.ipopt)
     solver = casadi.nlpsol("hinfstruct", "ipopt", {"x": x, "f": objective, "g": g},
-                           {"print_time": False, "ipopt": ipopt})
+                           {"print_time": False, "show_eval_warnings": False, "ipopt": ipopt})
     solution = solver(x0=np.concatenate([theta0, [1.05]]), lbx=np.concatenate([lower, [0.0]]),
                       ubx=np.concatenate([upper, [np.inf]]), lbg=0.0, ubg=np.inf)
     stats = solver.stats()

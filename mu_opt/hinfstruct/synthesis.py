@@ -237,7 +237,8 @@ def hinfstruct(P, n_meas: int, n_con: int, structure, *, options=None) -> Hinfst
     >>> from mu_opt import tunable
     >>> from problems.compleib import compleib_plant
     >>> P, n_meas, n_con = compleib_plant("NN2")
-    >>> result = hinfstruct(P, n_meas, n_con, tunable.Gain(n_con, n_meas), options={"n_random_starts": 0})
+    >>> result = hinfstruct(P, n_meas, n_con, tunable.Gain(n_con, n_meas),
+    ...                     options={"full_order_start": False, "n_random_starts": 0})
     >>> result.ok, result.gamma >= result.gamma_grid
     (True, True)
     """
