@@ -1,8 +1,9 @@
 """mu_opt: robust control by μ-synthesis.
 
 Read in this order: block structures and uncertain models (what is uncertain), interconnections and
-frequency responses (how a closed loop is formed), μ analysis (how robust it is), H∞ synthesis and rational
-fitting (the two halves of a D-K step), ``musyn`` (the iteration), and analysis, reduction and saved designs.
+frequency responses (how a closed loop is formed), μ analysis (how robust it is), H∞ synthesis (full order
+with ``hinfsyn``, fixed structure with ``tunable`` blocks and ``hinfstruct``) and rational fitting (the two
+halves of a D-K step), ``musyn`` (the iteration), and analysis, reduction and saved designs.
 Importing mu_opt imports neither matplotlib, cvxpy nor casadi; those load inside the functions that use them.
 """
 
