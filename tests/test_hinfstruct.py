@@ -53,7 +53,7 @@ def test_nn2_static_gain_reaches_published():
     result = hinfstruct(P, n_meas, n_con, tunable.Gain(n_con, n_meas), options={"n_random_starts": 1})
     _check_certified(result, P, n_meas, n_con)
     assert result.gamma <= 2.2216 * (1 + 1e-3)
-    assert [s.kind for s in result.starts] == ["initial", "full_order", "random"]
+    assert [s.kind for s in result.starts] == ["full_order", "initial", "random"]
 
 
 def test_order_does_not_increase_gamma():

@@ -27,7 +27,7 @@ class HinfstructOptions:
         Also start from the full-order ``mu_opt.hinfsyn`` controller of the first plant, projected onto the
         structure (``TunableBlock.project``).
     n_random_starts : int
-        Further starts: the first start's parameters perturbed by ``random_scale·(1 + |θ|)·N(0, 1)``.
+        Further starts: the warm (else the initial) parameters perturbed by ``random_scale·(1 + |θ|)·N(0, 1)``.
     random_scale : float
         Relative size of the random perturbations.
     seed : int

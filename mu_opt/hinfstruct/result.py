@@ -20,8 +20,8 @@ class StartRecord:
     Attributes
     ----------
     kind : str
-        ``"warm"`` (options.initial), ``"initial"`` (the structure's initial value), ``"full_order"``
-        (projected ``hinfsyn`` controller) or ``"random"``.
+        ``"warm"`` (options.initial), ``"full_order"`` (projected ``hinfsyn`` controller), ``"initial"``
+        (the structure's initial value) or ``"random"``, in the order they run.
     gamma : float
         Exact worst-case closed-loop H∞ norm of the start's final parameters (``inf`` if not stabilizing).
     gamma_grid : float

@@ -1,7 +1,7 @@
 """``hinfstruct``: fixed-structure H∞ synthesis by an epigraph NLP over an exchanged frequency set.
 
 Orchestration only: validate once, build the CasADi functions of the structure (``nlp``), run every start
-(``starts``: warm, the structure's initial value, the projected full-order ``hinfsyn`` controller, random
+(``starts``: warm, the projected full-order ``hinfsyn`` controller, the structure's initial value, random
 perturbations) through the exchange loop (``exchange``), and certify the best by ``mu_opt.verify_controller``.
 Nothing is reported that the exact norm does not confirm: γ is always the recomputed norm.
 
@@ -178,7 +178,6 @@ def _starting_points(structure, systems, n_meas, n_con, options: HinfstructOptio
             raise DimensionError(f"options.initial has {initial.size} entries; structure {structure.name!r} has "
                                  f"{structure.n_parameters} parameters")
         points.append(("warm", initial))
-    points.append(("initial", structure.initial.copy()))
     if options.full_order_start:
         began = time.perf_counter()
         from ..hinf import hinfsyn
@@ -195,7 +194,8 @@ def _starting_points(structure, systems, n_meas, n_con, options: HinfstructOptio
             else:
                 skipped.append(("full_order", f"hinfsyn returned no controller ({full.status})"))
         timings["full_order"] = time.perf_counter() - began
-    base = points[0][1]
+    points.append(("initial", structure.initial.copy()))
+    base = next(theta for kind, theta in points if kind in ("warm", "initial"))
     for theta in random_starts(base, structure.fixed, structure.lower, structure.upper, options.n_random_starts,
                                options.random_scale, options.seed):
         points.append(("random", theta))
