@@ -21,12 +21,27 @@ STABILITY_TOLERANCE = 1e-9
 at −1e-6…−1e-8 (near-integrators) are therefore stable, poles on the axis are not."""
 
 
+def _real_array(x, name: str) -> np.ndarray:
+    """``x`` as a float array; ``ModelError`` if it has complex entries with a nonzero imaginary part (numpy's
+    conversion would drop it silently) or is not numeric."""
+    arr = np.asarray(x)
+    if arr.dtype.kind == "c":
+        if np.any(arr.imag != 0):
+            raise ModelError(f"the system's {name} matrix has complex entries; mu_opt works with real "
+                             f"state-space models (a complex model has no real realization of that size)")
+        arr = arr.real
+    try:
+        return arr.astype(float)
+    except (TypeError, ValueError) as exc:
+        raise ModelError(f"the system's {name} matrix must hold real numbers: {exc}") from exc
+
+
 def statespace_data(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Return float arrays (A, B, C, D) of a system, a tuple or a static gain, checked for finiteness."""
     import control
 
     if isinstance(sys, tuple) and len(sys) == 4:
-        A, B, C, D = (np.atleast_2d(np.asarray(x, dtype=float)) for x in sys)
+        A, B, C, D = (np.atleast_2d(_real_array(x, name)) for x, name in zip(sys, "ABCD"))
         n = A.shape[0] if A.size else 0
         D = np.atleast_2d(D)
         shapes = (A.shape, B.shape, C.shape, D.shape)
@@ -42,7 +57,7 @@ def statespace_data(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     elif isinstance(sys, control.StateSpace):
         if not sys.isctime():
             raise ModelError("mu_opt works with continuous-time systems; convert a discrete-time model first")
-        A, B, C, D = (np.asarray(x, dtype=float) for x in (sys.A, sys.B, sys.C, sys.D))
+        A, B, C, D = (_real_array(x, name) for x, name in zip((sys.A, sys.B, sys.C, sys.D), "ABCD"))
         n = A.shape[0]
         B = B.reshape(n, D.shape[1])
         C = C.reshape(D.shape[0], n)
@@ -54,7 +69,7 @@ def statespace_data(sys) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
                 hint = ("; pull the uncertainty out with .to_lft() (mu_opt.musyn takes the uncertain plant "
                         "itself), or take .nominal()")
             raise ModelError(f"cannot interpret a {type(sys).__name__} as an LTI system{hint}")
-        D = np.atleast_2d(arr.astype(float))
+        D = np.atleast_2d(_real_array(arr, "static gain"))
         A, B, C = np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0))
     _check_shapes(A, B, C, D)
     for name, x in zip("ABCD", (A, B, C, D)):

@@ -129,11 +129,45 @@ def makeweight(dcgain, crossover, hfgain, order: int = 1):
     if not (min(dc, hf) < mag < max(dc, hf)):
         raise OptionsError(f"makeweight needs mag strictly between dcgain and hfgain; found dcgain={dc}, "
                            f"mag={mag}, hfgain={hf}")
-    ratio = (dc ** 2 - mag ** 2) / (mag ** 2 - hf ** 2)
-    a = freq / ratio ** (1.0 / (2 * n))
-    b = a * (dc / hf) ** (1.0 / n)
+    # in logarithms: (dc/hf) and dc² overflow a float long before the weight itself does (1e300, 1e-300)
+    log_ratio = _log_square_gap(dc, mag) - _log_square_gap(mag, hf)
+    log_a = np.log(freq) - log_ratio / (2 * n)
+    log_b = log_a + (np.log(dc) - np.log(hf)) / n
     roots = _butterworth_roots(n)
-    return _system_from_roots(b * roots, a * roots, dc)
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            W = _system_from_roots(np.exp(log_b) * roots, np.exp(log_a) * roots, dc)
+    except (OverflowError, FloatingPointError, ModelError) as exc:
+        W = exc
+    if not isinstance(W, Exception) and not _meets(W, freq, mag):
+        W = None
+    if W is None or isinstance(W, Exception):
+        raise OptionsError(f"makeweight(dcgain={dc:g}, ({freq:g}, {mag:g}), hfgain={hf:g}, order={n}) has "
+                           f"coefficients beyond floating point (pole and zero magnitudes "
+                           f"{np.exp(log_a):.3g} and {np.exp(log_b):.3g} rad/s); use gains closer together or "
+                           f"a lower order")
+    return W
+
+
+def _log_square_gap(x: float, y: float) -> float:
+    """log |x² − y²| for positive x ≠ y, without forming the squares (1e300² overflows)."""
+    big, small = max(x, y), min(x, y)
+    return 2 * np.log(big) + np.log1p(-(small / big) ** 2)
+
+
+def _meets(W, freq: float, mag: float, rtol: float = 1e-6) -> bool:
+    """Whether the realization W is finite and |W(j·freq)| = mag (relative ``rtol``): with poles and zeros 30
+    decades apart rounding can leave the dc gain right and everything else wrong."""
+    from .frequency import frequency_response
+
+    if not all(np.all(np.isfinite(np.asarray(x))) for x in (W.A, W.B, W.C, W.D)):
+        return False
+    try:
+        with np.errstate(all="ignore"):
+            response = abs(frequency_response(W, [freq])[0, 0, 0])
+    except ModelError:
+        return False
+    return bool(abs(response - mag) <= rtol * mag)
 
 
 # weights from specifications ----------------------------------------------------------------------------

@@ -201,3 +201,31 @@ def test_unknown_mu_keywords_of_the_analyses_are_named():
         mu_opt.robgain((N, blocks), 2.0, omega, metod="fast")
     with pytest.raises(mu_opt.OptionsError, match=r"LowerOptions has no option 'restart'"):
         mu_opt.robstab((N, blocks), omega, lower_options={"restart": 2})
+
+
+@pytest.mark.parametrize("where", ["tuple", "StateSpace"])
+def test_complex_state_space_data_is_refused_not_truncated(where):
+    """numpy's float conversion drops an imaginary part with only a ComplexWarning (issue 14: hinfsyn with a
+    complex A silently solved the real part's problem)."""
+    A, B, C, D = np.array([[-1 + 1j]]), np.array([[1.0, 1.0]]), np.array([[1.0], [1.0]]), np.zeros((2, 2))
+    sys = (A, B, C, D) if where == "tuple" else control.ss(A.real, B, C, D)
+    if where == "StateSpace":
+        sys.A = A
+    with pytest.raises(mu_opt.ModelError, match="complex entries"):
+        mu_opt.hinfsyn(sys, 1, 1)
+
+
+def test_complex_data_with_zero_imaginary_part_is_accepted():
+    A = np.array([[-1.0 + 0j]])
+    assert mu_opt.statespace_data((A, [[1.0]], [[1.0]], [[0.0]]))[0].dtype == float
+
+
+def test_makeweight_beyond_floating_point_is_an_options_error():
+    """makeweight(1e300, 1, 1e-300, order=20) raised OverflowError (issue 14); its poles and zeros 30 decades
+    apart (1e-15, 1e15 rad/s) cannot hold |W(j)| = 1 in floating point, so it is refused, while the first-order
+    weight of the same gains is exact: (1e-300 s + 1)/(s + 1e-300) has |W(j·1e12)| = 1e-12 (closed form)."""
+    with pytest.raises(mu_opt.OptionsError, match="beyond floating point"):
+        mu_opt.makeweight(1e300, 1, 1e-300, order=20)
+    W = mu_opt.makeweight(1e300, 1, 1e-300, order=1)
+    assert abs(W(1j)) == pytest.approx(1.0, rel=1e-9)
+    assert abs(W(1e12j)) == pytest.approx(1e-12, rel=1e-6)
