@@ -1209,7 +1209,8 @@ def final_sweep(P, K, n_meas, n_con, blocks, grid, options):
     from .mu import mu_sweep
 
     try:
-        bounds = mu_sweep(P, blocks, analysis_grid(P, K, grid), controller=K, n_meas=n_meas, n_con=n_con,
+        closed = lower_lft(P, K, n_meas, n_con)
+        bounds = mu_sweep(P, blocks, analysis_grid(P, K, grid, closed), controller=K, n_meas=n_meas, n_con=n_con,
                           n_jobs=options.n_jobs, method=options.dstep_method,
                           solver=options.dstep_solver or "CLARABEL", rng=options.seed, refine=True, infinity=True)
     except (np.linalg.LinAlgError, FloatingPointError, ModelError) as exc:
@@ -1217,13 +1218,15 @@ def final_sweep(P, K, n_meas, n_con, blocks, grid, options):
     return bounds
 
 
-def analysis_grid(P, K, grid) -> np.ndarray:
+def analysis_grid(P, K, grid, closed=None) -> np.ndarray:
     """``grid`` with ω = 0 (or, when P or K has a pole at s = 0, the lowest frequency where both are finite,
-    ``lowest_finite_frequency``) and every pole and zero magnitude of P, however slow, added.
+    ``lowest_finite_frequency``), every pole and zero magnitude of P, however slow, and, given the closed loop
+    ``closed`` = F_l(P, K), the frequencies around its lightly damped poles (``resonance_points``) added.
 
     The grid of every final analysis: a peak at ω = 0 or at a slow weight pole left out of the dense grid is
     otherwise missed (issue 17: on Gu et al.'s mass–spring–damper a demanding noise weight puts μ = 9.5 at
-    ω = 0 while a grid from 8e-3 rad/s reported 2.05).
+    ω = 0 while a grid from 8e-3 rad/s reported 2.05), and so is a resonance that a reduced controller moves
+    between the grid's points (the same plant's 2-state truncation: μ ≈ 65 at 1.83 rad/s, 61 on the grid).
 
     Returns
     -------
@@ -1234,8 +1237,33 @@ def analysis_grid(P, K, grid) -> np.ndarray:
     positive = grid[grid > 0]
     extra = _new_points(characteristic_frequencies(P), positive)
     positive = np.union1d(positive, extra)
+    if closed is not None:
+        positive = np.union1d(positive, _new_points(resonance_points(closed), positive))
     low = lowest_finite_frequency(P, K, lowest_positive=float(positive[0]))
     return positive if low > 0 and low >= positive[0] else np.concatenate([[low], positive])
+
+
+_RESONANT_DAMPING = 0.5
+"""Poles with damping ratio ζ below this get points across their resonance peak (``resonance_points``)."""
+
+
+def resonance_points(closed) -> np.ndarray:
+    """ω_n·(1 + kζ), k = −1, −½, 0, ½, 1, and ω_d = |Im λ| for every stable pole λ = −ζω_n ± jω_d of ``closed``
+    with ζ < 0.5: a second-order peak lies at ω_n√(1 − 2ζ²) with half-power width ≈ 2ζω_n, so these points
+    sample it however narrow it is. At most 6 points per pole; positive and sorted.
+    """
+    A = statespace_data(closed)[0]
+    if A.size == 0:
+        return np.zeros(0)
+    poles = np.linalg.eigvals(A)
+    poles = poles[(poles.imag > 0) & (poles.real < 0)]
+    wn = np.abs(poles)
+    zeta = -poles.real / wn
+    keep = zeta < _RESONANT_DAMPING
+    wn, zeta, wd = wn[keep], zeta[keep], poles.imag[keep]
+    points = np.concatenate([wn[:, None] * (1 + np.array([-1.0, -0.5, 0.0, 0.5, 1.0]) * zeta[:, None]),
+                             wd[:, None]], axis=1).ravel()
+    return np.unique(points[points > 0])
 
 
 def final_peak(bounds) -> tuple[float, float]:
@@ -1479,7 +1507,8 @@ def _fit_to_final(P, K, n_meas, n_con, complex_blocks, complex_bounds, options):
 
 
 def _reduce(P, K, n_meas, n_con, blocks, omega, options, best):
-    """Balanced truncation of K keeping the peak μ (same structure as the history) within tolerance."""
+    """Balanced truncation of K keeping the peak μ (same structure as the history) within tolerance, checked on
+    ``omega`` and the reduced closed loop's resonance points."""
     from .reduction import reduce_controller
 
     structure = blocks if options.mixed and blocks.has_real else blocks.complexified()
@@ -1487,8 +1516,11 @@ def _reduce(P, K, n_meas, n_con, blocks, omega, options, best):
     peaks = {}
 
     def check(Kr):
-        N = closed_loop_response(P, Kr, omega, n_meas, n_con)
-        peak = float(np.max(_dstep(N, structure, omega, options).upper))
+        # the reduced loop's own resonances join the grid: a truncation moves closed-loop poles, and a new
+        # resonance between grid points passed this check (issue 17: order 2 kept at μ 65.5, full order 9.5)
+        grid = np.union1d(omega, _new_points(resonance_points(lower_lft(P, Kr, n_meas, n_con)), omega))
+        N = closed_loop_response(P, Kr, grid, n_meas, n_con)
+        peak = float(np.max(_dstep(N, structure, grid, options).upper))
         peaks[int(as_statespace(Kr).nstates)] = peak
         return peak <= limit
 

@@ -223,3 +223,20 @@ def test_default_options_mass_spring_damper(noise_weight, tmp_path):
     else:
         assert result.peak_mu_upper == pytest.approx(HF_FLOOR, rel=5e-3)
         assert result.peak_mu_certified <= HF_FLOOR * (1 + result.options.fit_tolerance)
+
+
+def test_final_analysis_sees_a_resonance_of_the_closed_loop_between_grid_points():
+    """P = [[0, 1], [1, 0]] makes F_l(P, K) = K; K = ω²/(s² + 2ζωs + ω²) with ζ = 1e-3, ω = 1.83 rad/s peaks at
+    1/(2ζ√(1 − ζ²)) ≈ 500 (a second-order resonance, closed form), between the points of a 9-point grid and far
+    from any pole of the static P (as a truncated controller moves a resonance: issue 17, order-2 truncation of
+    the mass–spring–damper design, μ ≈ 65 at 1.83 rad/s reported as 61)."""
+    zeta, wn = 1e-3, 1.83
+    P = control.ss([], [], [], [[0.0, 1.0], [1.0, 0.0]])
+    K = control.ss(control.tf([wn ** 2], [1.0, 2 * zeta * wn, wn ** 2]))
+    grid = np.logspace(-2, 2, 9)
+    blocks = mu_opt.as_block_structure([[1, 1]])
+    sweep = mu_opt.mu_sweep(P, blocks, grid, controller=K, n_meas=1, n_con=1, refine=False)
+    assert sweep.peak_upper < 10                                  # the grid alone misses it …
+    final = mu_opt.dk.final_sweep(P, K, 1, 1, blocks, grid, mu_opt.MusynOptions())
+    exact = 1 / (2 * zeta * np.sqrt(1 - zeta ** 2))
+    assert final_peak(final)[0] == pytest.approx(exact, rel=1e-3)  # … the closed loop's resonance points do not
