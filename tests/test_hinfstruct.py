@@ -64,7 +64,8 @@ def test_order_does_not_increase_gamma():
     for order in (1, 2):
         structure = tunable.StateSpace(order, n_con, n_meas)
         warm = structure.project(result.controller)
-        result = hinfstruct(P, n_meas, n_con, structure, options=dict(FAST, initial=warm, max_iterations=100))
+        result = hinfstruct(P, n_meas, n_con, structure, options=dict(FAST, initial=warm, max_iterations=100,
+                                                                          n_frequencies=30))
         _check_certified(result, P, n_meas, n_con)
         gammas.append(result.gamma)
     assert gammas[1] <= gammas[0] * (1 + 1e-3) and gammas[2] <= gammas[1] * (1 + 1e-3)
