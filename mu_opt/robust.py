@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .blocks import Block, BlockStructure, as_block_structure
-from .exceptions import DimensionError, ModelError, OptionsError
+from .exceptions import DimensionError, ModelError, OptionsError, StructureError
 from .options_base import check_keywords
 from .status import Status
 from .systems import is_stable
@@ -295,6 +295,12 @@ def _lft_of(model, blocks=None):
 
     if isinstance(model, UncertainSystem):
         P, structure, names = model.to_lft()
+        if blocks is not None:
+            given = as_block_structure(blocks)
+            if given.to_matlab().tolist() != structure.to_matlab().tolist():
+                raise StructureError(f"blocks {given.to_matlab().tolist()} given with an UncertainSystem, whose own "
+                                     f"structure is {structure.to_matlab().tolist()} (elements {list(names)}); "
+                                     f"leave blocks out, it is only for a plain system N")
         return P, structure, names, structure.matrix_shape[0], structure.matrix_shape[1], model
     if isinstance(model, tuple) and len(model) == 2 and blocks is None:
         model, blocks = model
