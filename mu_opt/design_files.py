@@ -23,18 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import DesignFormatError
+from .exceptions import DesignFormatError, DesignPathError, MissingDesignError
 
-__all__ = ["DesignPathError", "MissingDesignError", "arrays_digest", "check_output_folder", "read_json",
+__all__ = ["arrays_digest", "check_output_folder", "read_json",
            "read_npz", "write_files_atomically"]
-
-
-class DesignPathError(DesignFormatError, OSError):
-    """A design folder that cannot be used: empty path, an existing file, not writable (also an ``OSError``)."""
-
-
-class MissingDesignError(DesignPathError, FileNotFoundError):
-    """The design folder or one of its files does not exist (also a ``FileNotFoundError``)."""
 
 
 def check_output_folder(folder, name: str = "folder") -> Path:

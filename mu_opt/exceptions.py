@@ -18,6 +18,8 @@ __all__ = [
     "OptionsError",
     "UnknownProblemError",
     "DesignFormatError",
+    "DesignPathError",
+    "MissingDesignError",
 ]
 
 
@@ -79,3 +81,11 @@ class DesignFormatError(MuOptError, ValueError):
         super().__init__(message)
         self.file = file
         self.field = field
+
+
+class DesignPathError(DesignFormatError, OSError):
+    """A design folder that cannot be used: empty path, an existing file, not writable (also an ``OSError``)."""
+
+
+class MissingDesignError(DesignPathError, FileNotFoundError):
+    """The design folder or one of its files does not exist (also a ``FileNotFoundError``)."""

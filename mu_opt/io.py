@@ -21,23 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from .blocks import BlockStructure, as_block_structure
-from .design_files import (
-    DesignPathError,
-    MissingDesignError,
-    arrays_digest,
-    check_output_folder,
-    read_json,
-    read_npz,
-    write_files_atomically,
-)
+from .design_files import arrays_digest, check_output_folder, read_json, read_npz, write_files_atomically
 from .design_validation import check_design
 from .dk_result import DScalings
-from .exceptions import DesignFormatError, ModelError, MuOptError
+from .exceptions import DesignFormatError, DesignPathError, MissingDesignError, ModelError, MuOptError
 from .status import Status
 from .systems import as_statespace, statespace_data
 
-__all__ = ["DESIGN_FORMAT_VERSION", "LoadedDesign", "load_design", "save_design", "DesignPathError",
-           "MissingDesignError"]
+__all__ = ["DESIGN_FORMAT_VERSION", "LoadedDesign", "load_design", "save_design"]
 
 DESIGN_FORMAT_VERSION = 4
 """Version of the saved-design format (incremented when keys are added): 2 added the G-scalings of D-G-K
