@@ -31,12 +31,12 @@ from problems.compleib import compleib_plant
 
 RESULTS = Path(__file__).parent / "results"
 
-PUBLISHED_STATIC = {
-    "AC15": (15.2, 15.29), "HE4": (22.8, 22.84), "AC4": (0.9355, 0.9355), "NN2": (2.2216, 2.2216),
-    "HE1": (0.1539, 0.1539),
-}
-"""(hinfstruct, HIFOO) static output-feedback γ: Apkarian & Noll, IEEE TAC 51(1), 2006, Table II; Burke,
-Henrion, Lewis, Overton, IFAC ROCOND 2006 (HIFOO), COMPleib results; AC4, NN2, HE1 from the same tables."""
+PUBLISHED_STATIC = {"AC15": (15.2, 15.29), "HE4": (22.8, 22.84)}
+"""(hinfstruct, HIFOO) static output-feedback γ: Apkarian & Noll, IEEE TAC 51(1), 2006; Burke, Henrion, Lewis,
+Overton, IFAC ROCOND 2006 (HIFOO)."""
+
+RECALLED_STATIC = {"AC4": 0.9355, "NN2": 2.2216, "HE1": 0.1539}
+"""Static values of the COMPleib tables of the same literature as recalled, not re-checked against a paper."""
 
 CASES = [("HE4", "gain"), ("AC15", "gain"), ("AC4", "gain"), ("NN2", "gain"), ("HE1", "gain"),
          ("AC4", 1), ("AC4", 2), ("NN2", 1), ("NN2", 2), ("HE1", 1), ("AC4", "full"), ("NN2", "full")]
@@ -68,6 +68,8 @@ def run_case(name: str, kind) -> dict:
         row["gamma_hinfsyn"] = float(mu_opt.hinfsyn(P, n_meas, n_con).gamma)
     if kind == "gain" and name in PUBLISHED_STATIC:
         row["published_hinfstruct"], row["published_hifoo"] = PUBLISHED_STATIC[name]
+    if kind == "gain" and name in RECALLED_STATIC:
+        row["recalled_static"] = RECALLED_STATIC[name]
     return row
 
 
@@ -80,7 +82,9 @@ def _markdown(rows) -> str:
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         ref = (f"{r['published_hinfstruct']} / {r['published_hifoo']} (hinfstruct / HIFOO)"
-               if "published_hinfstruct" in r else
+               if "published_hinfstruct" in r and r["problem"] in PUBLISHED_STATIC else
+               f"{RECALLED_STATIC[r['problem']]} (recalled, unverified)"
+               if r["structure"] == "gain" and r["problem"] in RECALLED_STATIC else
                f"{r['gamma_hinfsyn']:.5g} (hinfsyn)" if "gamma_hinfsyn" in r else "")
         per = ", ".join(f"{s['kind']} {s['seconds']:.1f}" for s in r["starts"])
         lines.append(f"| {r['problem']} | {r['structure']} | {r['gamma']:.5g} | {r.get('gamma_ab13dd', float('nan')):.5g} "
@@ -92,7 +96,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="four small cases only")
     parser.add_argument("--processes", type=int, default=2, help="cases run in parallel (default 2)")
+    parser.add_argument("--render", action="store_true", help="only rewrite the .md table from the .json")
     args = parser.parse_args()
+    if args.render:
+        rows = json.loads((RESULTS / "fixed_order.json").read_text())["rows"]
+        _write_markdown(rows)
+        return
     rows = []
     with multiprocessing.Pool(args.processes) as pool:
         for row in pool.imap(_run, QUICK if args.quick else CASES):
@@ -102,6 +111,14 @@ def main() -> None:
     RESULTS.mkdir(exist_ok=True)
     meta = {"python": platform.python_version(), "machine": platform.machine(), "casadi": __import__("casadi").__version__}
     (RESULTS / "fixed_order.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1, default=float))
+    _write_markdown(rows)
+
+
+def _write_markdown(rows) -> None:
+    for row in rows:
+        if row["problem"] in RECALLED_STATIC:
+            row.pop("published_hinfstruct", None)
+            row.pop("published_hifoo", None)
     table = _markdown(rows)
     (RESULTS / "fixed_order.md").write_text("# Fixed-structure H∞ on COMPleib (benchmarks/fixed_order.py)\n\n" + table)
     print(table)

@@ -4,7 +4,9 @@ monotonicity, full order against hinfsyn, coordinate invariance, several plants,
 Published static output-feedback γ (hinfstruct / HIFOO): AC15 15.2 / 15.29 and HE4 22.8 / 22.84 in P. Apkarian,
 D. Noll, "Nonsmooth H∞ synthesis", IEEE TAC 51(1), 2006, Table II, and J. V. Burke, D. Henrion, A. S. Lewis,
 M. L. Overton, "HIFOO — a MATLAB package for fixed-order controller design and H∞ optimization", IFAC ROCOND
-2006; AC4 0.9355 and NN2 2.2216 from the same tables.
+2006. AC4 0.9355 and NN2 2.2216 are the static values of the COMPleib benchmark tables of that literature as
+recalled by the author of these tests (not re-checked against a paper); ``test_ac4_static_gain_is_a_local_minimum``
+checks the AC4 result independently of any published number.
 """
 
 import control
@@ -46,6 +48,19 @@ def test_ac4_static_gain_reaches_published(ac4_gain):
     assert result.gamma <= 0.9355 * (1 + 1e-3)
     assert set(result.parameters) == {"gain"} and set(result.parameters["gain"]) == {"D[0,0]", "D[0,1]"}
     assert result.starts[0].kind == "initial" and result.starts[0].stable
+
+
+def test_ac4_static_gain_is_a_local_minimum(ac4_gain):
+    """No random perturbation of the gains (relative 1e-3 and 1e-2) lowers the exact norm (AB13DD)."""
+    P, result = ac4_gain
+    rng = np.random.default_rng(1)
+    for scale in (1e-3, 1e-2):
+        for _ in range(8):
+            theta = result.theta * (1 + scale * rng.standard_normal(result.theta.size))
+            K = control.ss([], [], [], theta.reshape(1, 2))
+            closed = mu_opt.lower_lft(P, K, 2, 1)
+            if np.linalg.eigvals(closed.A).real.max() < 0:
+                assert _ab13dd(P, K, 2, 1) >= result.gamma * (1 - 1e-5)
 
 
 def test_nn2_static_gain_reaches_published():
