@@ -23,7 +23,6 @@ import warnings
 from pathlib import Path
 
 import control
-import numpy as np
 
 import mu_opt
 from mu_opt import tunable

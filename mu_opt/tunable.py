@@ -110,7 +110,7 @@ class TunableBlock:
         return len(self.parameter_names)
 
     @property
-    def blocks(self) -> tuple["TunableBlock", ...]:
+    def blocks(self) -> tuple[TunableBlock, ...]:
         """The elementary blocks (itself for an elementary block)."""
         return (self,)
 

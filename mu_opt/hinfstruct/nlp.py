@@ -21,11 +21,10 @@ non-finite objective as an evaluation error), so from a stabilizing start every 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
-
-import logging
 
 from ..systems import eigenvalues_stable
 

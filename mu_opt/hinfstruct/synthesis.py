@@ -25,8 +25,7 @@ from ..status import Status
 from ..systems import as_statespace, partition_plant
 from ..tunable import as_structure
 from ..verify import closed_loop_hinf_norm, verify_controller
-from .exchange import (DENSE_POINTS, frequency_span, initial_frequencies, plant_responses, refine_frequencies,
-                       sigma_max)
+from .exchange import DENSE_POINTS, frequency_span, initial_frequencies, plant_responses, refine_frequencies, sigma_max
 from .nlp import ClosedLoopFunctions, PlantData, solve_epigraph
 from .options import HinfstructOptions
 from .result import HinfstructResult, StartRecord
