@@ -241,29 +241,100 @@ def _stability_guard(n: int):
     return StabilityGuard()
 
 
+class _StallMonitor:
+    """IPOPT iteration callback: keeps the iterate of least grid value max_k σ̄(T(θ, jω_k)) among those that
+    stabilize every plant (``evaluate(θ)``, +∞ when unstable), and stops IPOPT once that best value has not
+    decreased by the relative ``decrease`` during ``patience`` iterations spent within 10·``decrease`` of it.
+
+    At a sampled H∞ optimum several frequencies are active and the top singular value may be repeated, so the
+    constraint gradients are often degenerate and IPOPT's KKT error stalls well above its tolerance while the
+    peak gain no longer moves (Apkarian & Noll 2006, sec. III: the max is nonsmooth there); the exchange needs
+    the value only to a relative ``tolerance``, and it re-checks the returned point with the exact norm."""
+
+    def __init__(self, evaluate, n_par: int, n_g: int, decrease: float, patience: int):
+        import casadi
+
+        monitor = self
+
+        class Callback(casadi.Callback):
+            def __init__(self):
+                casadi.Callback.__init__(self)
+                self.construct("stall_monitor", {})
+
+            def get_n_in(self):
+                return casadi.nlpsol_n_out()
+
+            def get_n_out(self):
+                return 1
+
+            def get_name_in(self, i):
+                return casadi.nlpsol_out(i)
+
+            def get_name_out(self, i):
+                return "ret"
+
+            def get_sparsity_in(self, i):
+                name = casadi.nlpsol_out(i)
+                size = {"f": 1, "g": n_g, "lam_g": n_g, "lam_p": 0}.get(name, n_par + 1)
+                return casadi.Sparsity.dense(size, 1)
+
+            def eval(self, arguments):
+                return [monitor.update(np.array(arguments[0], dtype=float).ravel())]
+
+        self.evaluate, self.n_par = evaluate, n_par
+        self.decrease, self.patience = decrease, patience
+        self.best, self.best_theta, self.since = np.inf, None, 0
+        self.stalled = False
+        self.callback = Callback()
+
+    def update(self, x: np.ndarray) -> int:
+        theta = x[:self.n_par]
+        value = np.log(self.evaluate(theta)) if np.all(np.isfinite(theta)) else np.inf
+        if value < self.best - self.decrease:
+            self.since = 0
+        if value < self.best:
+            self.best, self.best_theta = value, theta.copy()
+        if abs(value - self.best) <= 10 * self.decrease:
+            self.since += 1
+        self.stalled = self.best_theta is not None and self.since > self.patience
+        return 1 if self.stalled else 0
+
+
+_PATIENCE = 15
+"""Iterations near the best grid value without a relative decrease of a tenth of the exchange tolerance after
+which IPOPT is stopped."""
+
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+_START = 0.5 * np.log(1.05)
+"""Initial s of t = t₀·e^{2s}: t = 1.05·t₀, strictly feasible."""
+
+
 @dataclass(frozen=True)
 class EpigraphSolution:
     theta: np.ndarray
-    t: float
     iterations: int
     return_status: str
 
 
 def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, responses, theta0: np.ndarray,
-                   t0: float, lower: np.ndarray, upper: np.ndarray, options) -> EpigraphSolution:
+                   t0: float, lower: np.ndarray, upper: np.ndarray, options, evaluate) -> EpigraphSolution:
     """One IPOPT solve of the epigraph NLP on the frequency set ``omega`` (finite entries; ∞ always added).
 
-    ``responses[i]`` is P_i(jω) on ``omega``, shape (n_omega, n_out, n_in); ``t0`` scales t = τ·t₀ and is the
-    largest σ̄² at ``theta0`` (so τ starts at 1.05, strictly feasible)."""
+    ``responses[i]`` is P_i(jω) on ``omega``, shape (n_omega, n_out, n_in). The variable s of t = t₀·e^{2s} is
+    minimized (log-scaled: γ changes by orders of magnitude from a poor start, and s moves additively);
+    ``t0`` is the largest σ̄² at ``theta0``, so s starts at ½ log 1.05, strictly feasible. ``evaluate(θ)`` is
+    the grid value max σ̄ at θ (+∞ when a closed loop is unstable), used by the stall monitor; the returned θ is
+    IPOPT's solution, or the monitor's best iterate when IPOPT stalled, failed or ended above it."""
     import casadi
 
     n_par = theta0.size
     x = casadi.MX.sym("x", n_par + 1)
-    theta, tau = x[:n_par], x[n_par]
-    t = tau * t0
+    theta = x[:n_par]
+    t = t0 * casadi.exp(2 * x[n_par])
     constraints, guards = [], []
     mapped = functions.point.map(omega.size) if omega.size else None
-    objective = tau
+    objective = x[n_par]
     for plant, response in zip(plants, responses):
         if omega.size:
             P_re, P_im = np.hstack(list(response.real)), np.hstack(list(response.imag))
@@ -277,13 +348,19 @@ def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, re
     ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iterations, "tol": 1e-8,
              "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive"}
     ipopt.update(options.ipopt)
+    monitor = _StallMonitor(evaluate, n_par, int(g.shape[0]), 0.1 * options.tolerance, _PATIENCE)
     solver = casadi.nlpsol("hinfstruct", "ipopt", {"x": x, "f": objective, "g": g},
-                           {"print_time": False, "show_eval_warnings": False, "ipopt": ipopt})
-    solution = solver(x0=np.concatenate([theta0, [1.05]]), lbx=np.concatenate([lower, [0.0]]),
+                           {"print_time": False, "show_eval_warnings": False, "ipopt": ipopt,
+                            "iteration_callback": monitor.callback})
+    solution = solver(x0=np.concatenate([theta0, [_START]]), lbx=np.concatenate([lower, [-np.inf]]),
                       ubx=np.concatenate([upper, [np.inf]]), lbg=0.0, ubg=np.inf)
     stats = solver.stats()
     logger.debug("IPOPT: %s in %d iterations; seconds %s", stats["return_status"], stats.get("iter_count", 0),
                  {k[2:]: round(v, 3) for k, v in stats.items() if k.startswith("t_wall")})
-    values = np.array(solution["x"], dtype=float).ravel()
-    return EpigraphSolution(theta=values[:n_par], t=float(values[n_par]) * t0,
-                            iterations=int(stats.get("iter_count", 0)), return_status=str(stats["return_status"]))
+    theta = np.array(solution["x"], dtype=float).ravel()[:n_par]
+    status = str(stats["return_status"])
+    if monitor.best_theta is not None and (monitor.stalled or status not in _SOLVED
+                                           or evaluate(theta) > np.exp(monitor.best)):
+        theta = monitor.best_theta
+        status = "Stalled" if monitor.stalled else status
+    return EpigraphSolution(theta=theta, iterations=int(stats.get("iter_count", 0)), return_status=status)

@@ -37,7 +37,7 @@ logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
 
 
-_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Stalled")
 """IPOPT statuses after which a round may end the exchange (otherwise the next round continues from its point)."""
 
 
@@ -138,7 +138,9 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
             message = "time limit"
             break
         t0 = max(state.grid_value(theta, omega, responses), 1e-12) ** 2
-        solution = solve_epigraph(functions, plants, omega, responses, theta, t0, state.lower, state.upper, options)
+        solution = solve_epigraph(functions, plants, omega, responses, theta, t0, state.lower, state.upper, options,
+                                  lambda th, w=omega, r=responses: state.grid_value(th, w, r)
+                                  if functions.stabilizes(plants, th) else np.inf)
         iterations += solution.iterations
         candidate = solution.theta
         if not (np.all(np.isfinite(candidate)) and functions.stabilizes(plants, candidate)
