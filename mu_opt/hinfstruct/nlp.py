@@ -141,10 +141,26 @@ def _psd_coefficients(T, t):
     return casadi.vertcat(*e[1:])
 
 
+def _derivative_functions(name, e, z, weights, data):
+    """(value, Jacobianᵀ, weighted Hessian) SX functions of the coefficients e(z; data), built once.
+
+    ``value(z, *data)`` → e (r,); ``jacobian(z, *data)`` → (∂e/∂z)ᵀ (n_z, r); ``hessian(z, *data, λ)`` →
+    ∇²_z (λᵀe) (n_z, n_z). Mapped over frequencies in ``solve_epigraph``, they give IPOPT the constraint Jacobian
+    and the Lagrangian Hessian with the per-point derivatives generated once per synthesis by SX AD, instead
+    of being re-derived through the MX graph of every round."""
+    import casadi
+
+    hessian = casadi.hessian(casadi.dot(weights, e), z)[0]
+    return (casadi.Function(f"{name}_value", [z, *data], [e]),
+            casadi.Function(f"{name}_jacobian", [z, *data], [casadi.jacobian(e, z).T]),
+            casadi.Function(f"{name}_hessian", [z, *data, weights], [casadi.densify(hessian)]))
+
+
 class ClosedLoopFunctions:
     """CasADi functions of θ for one structure and one set of channel sizes, built once per synthesis.
 
-    ``point(θ, t, ω, P_re, P_im)`` → e (r,) at a finite frequency; ``infinite(θ, t, D)`` → e at ω = ∞;
+    ``point`` and ``infinite`` are the (value, Jacobianᵀ, weighted Hessian) functions of the coefficients e (r,)
+    in z = (θ, s), t = t₀·e^{2s}, at a finite frequency (data t₀, ω, P_re, P_im) and at ω = ∞ (data t₀, D);
     ``closed_loop_matrix(θ, plant)`` → vec(A_cl) for a plant; ``sigma_squared_grid`` evaluates σ̄² numerically.
     """
 
@@ -154,20 +170,22 @@ class ClosedLoopFunctions:
         self.structure = structure
         self.sizes = (plant.n_z, plant.n_w, plant.n_y, plant.n_u)
         n_out, n_in = plant.n_z + plant.n_y, plant.n_w + plant.n_u
-        theta = casadi.SX.sym("theta", structure.n_parameters)
-        t = casadi.SX.sym("t")
+        n_par = structure.n_parameters
+        z = casadi.SX.sym("z", n_par + 1)
+        theta, t0 = z[:n_par], casadi.SX.sym("t0")
+        t = t0 * casadi.exp(2 * z[n_par])
         omega = casadi.SX.sym("omega")
         P_re, P_im = casadi.SX.sym("P_re", n_out, n_in), casadi.SX.sym("P_im", n_out, n_in)
         matrices = structure.matrices(theta)
-        K = _controller_response(matrices, omega)
-        e = _psd_coefficients(_closed_loop((P_re, P_im), K, self.sizes), t)
-        self.point = casadi.Function("point", [theta, t, omega, P_re, P_im], [e])
+        e = _psd_coefficients(_closed_loop((P_re, P_im), _controller_response(matrices, omega), self.sizes), t)
         K_inf = (matrices[3], casadi.SX.zeros(*matrices[3].shape))
         e_inf = _psd_coefficients(_closed_loop((P_re, casadi.SX.zeros(n_out, n_in)), K_inf, self.sizes), t)
-        self.infinite = casadi.Function("infinite", [theta, t, P_re], [e_inf])
         self.n_coefficients = int(e.shape[0])
-        self._matrices = casadi.Function("matrices", [theta], list(matrices))
-        self._theta = theta
+        weights = casadi.SX.sym("weights", self.n_coefficients)
+        self.point = _derivative_functions("point", e, z, weights, [t0, omega, P_re, P_im])
+        self.infinite = _derivative_functions("infinite", e_inf, z, weights, [t0, P_re])
+        self._theta = casadi.SX.sym("theta", n_par)
+        self._matrices = casadi.Function("matrices", [self._theta], list(structure.matrices(self._theta)))
 
     def closed_loop_matrix(self, plant: PlantData, theta):
         """A_cl(θ) of F_l(P, K(θ)), states [x_P; x_K] (for SX, MX or numeric θ; D22 ≠ 0 handled)."""
@@ -310,6 +328,15 @@ _START = 0.5 * np.log(1.05)
 """Initial s of t = t₀·e^{2s}: t = 1.05·t₀, strictly feasible."""
 
 
+def _summed(blocks, n: int, count: int):
+    """Σ_k H_k of a mapped Hessian's horizontally stacked (n, n·count) output."""
+    import casadi
+
+    if count == 1:
+        return blocks
+    return casadi.mtimes(blocks, casadi.repmat(casadi.MX.eye(n), count, 1))
+
+
 @dataclass(frozen=True)
 class EpigraphSolution:
     theta: np.ndarray
@@ -330,28 +357,44 @@ def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, re
 
     n_par = theta0.size
     x = casadi.MX.sym("x", n_par + 1)
-    theta = x[:n_par]
-    t = t0 * casadi.exp(2 * x[n_par])
-    constraints, guards = [], []
-    mapped = functions.point.map(omega.size) if omega.size else None
-    objective = x[n_par]
+    values, jacobians, hessians, sizes = [], [], [], []
+    r = functions.n_coefficients
     for plant, response in zip(plants, responses):
+        blocks = [(functions.infinite, [t0, plant.D], 1)]
         if omega.size:
-            P_re, P_im = np.hstack(list(response.real)), np.hstack(list(response.imag))
-            constraints.append(casadi.vec(mapped(theta, t, omega.reshape(1, -1), P_re, P_im)))
-        constraints.append(functions.infinite(theta, t, plant.D))
+            data = [t0, omega.reshape(1, -1), np.hstack(list(response.real)), np.hstack(list(response.imag))]
+            blocks.insert(0, ([f.map(omega.size) for f in functions.point], data, omega.size))
+        for (value, jacobian, hessian), data, count in blocks:
+            values.append(casadi.vec(value(x, *data)))
+            jacobians.append(jacobian(x, *data).T)
+            hessians.append((hessian, data, count))
+            sizes.append(r * count)
+    g = casadi.vertcat(*values)
+    lam_g = casadi.MX.sym("lam_g", g.shape[0])
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    lagrangian_hessian = 0
+    for (hessian, data, count), start in zip(hessians, offsets[:-1]):
+        weights = casadi.reshape(lam_g[int(start):int(start) + r * count], r, count)
+        lagrangian_hessian = lagrangian_hessian + _summed(hessian(x, *data, weights), n_par + 1, count)
+    p, lam_f = casadi.MX.sym("p", 0), casadi.MX.sym("lam_f")
+    derivatives = {
+        "jac_g": casadi.Function("jac_g", [x, p], [g, casadi.vertcat(*jacobians)]),
+        "hess_lag": casadi.Function("hess_lag", [x, p, lam_f, lam_g], [casadi.triu(lagrangian_hessian)]),
+    }
+    theta = x[:n_par]
+    objective, guards = x[n_par], []
+    for plant in plants:
         A_cl = functions.closed_loop_matrix(plant, theta)
         if A_cl.shape[0]:
             guards.append(_stability_guard(A_cl.shape[0]))
             objective = objective + guards[-1](casadi.vec(A_cl))
-    g = casadi.vertcat(*constraints)
     ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iterations, "tol": 1e-8,
              "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive"}
     ipopt.update(options.ipopt)
     monitor = _StallMonitor(evaluate, n_par, int(g.shape[0]), 0.1 * options.tolerance, _PATIENCE)
     solver = casadi.nlpsol("hinfstruct", "ipopt", {"x": x, "f": objective, "g": g},
                            {"print_time": False, "show_eval_warnings": False, "ipopt": ipopt,
-                            "iteration_callback": monitor.callback})
+                            "iteration_callback": monitor.callback, **derivatives})
     solution = solver(x0=np.concatenate([theta0, [_START]]), lbx=np.concatenate([lower, [-np.inf]]),
                       ubx=np.concatenate([upper, [np.inf]]), lbg=0.0, ubg=np.inf)
     stats = solver.stats()
