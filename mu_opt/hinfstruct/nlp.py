@@ -262,7 +262,8 @@ def _stability_guard(n: int):
 class _StallMonitor:
     """IPOPT iteration callback: keeps the iterate of least grid value max_k σ̄(T(θ, jω_k)) among those that
     stabilize every plant (``evaluate(θ)``, +∞ when unstable), and stops IPOPT once that best value has not
-    decreased by the relative ``decrease`` during ``patience`` iterations spent within 10·``decrease`` of it.
+    decreased by the relative ``decrease`` during ``patience`` iterations spent within 10·``decrease`` of it, or
+    during ``_IDLE_FACTOR``·``patience`` iterations wherever they were (e.g. on the stability boundary).
 
     At a sampled H∞ optimum several frequencies are active and the top singular value may be repeated, so the
     constraint gradients are often degenerate and IPOPT's KKT error stalls well above its tolerance while the
@@ -301,7 +302,7 @@ class _StallMonitor:
 
         self.evaluate, self.n_par = evaluate, n_par
         self.decrease, self.patience = decrease, patience
-        self.best, self.best_theta, self.since = np.inf, None, 0
+        self.best, self.best_theta, self.since, self.idle = np.inf, None, 0, 0
         self.stalled = False
         self.callback = Callback()
 
@@ -309,14 +310,19 @@ class _StallMonitor:
         theta = x[:self.n_par]
         value = np.log(self.evaluate(theta)) if np.all(np.isfinite(theta)) else np.inf
         if value < self.best - self.decrease:
-            self.since = 0
+            self.since = self.idle = 0
         if value < self.best:
             self.best, self.best_theta = value, theta.copy()
         if abs(value - self.best) <= 10 * self.decrease:
             self.since += 1
-        self.stalled = self.best_theta is not None and self.since > self.patience
+        self.idle += 1
+        self.stalled = self.best_theta is not None and (self.since > self.patience
+                                                        or self.idle > _IDLE_FACTOR * self.patience)
         return 1 if self.stalled else 0
 
+
+_IDLE_FACTOR = 5
+"""Multiple of the patience after which IPOPT is stopped when the best value has not decreased at all."""
 
 _PATIENCE = 15
 """Iterations near the best grid value without a relative decrease of a tenth of the exchange tolerance after

@@ -41,6 +41,11 @@ _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level", "Stalled")
 """IPOPT statuses after which a round may end the exchange (otherwise the next round continues from its point)."""
 
 
+_RESTART = 1.5
+"""A round whose exact norm exceeds this multiple of the start's best (a peak between the grid points, e.g. a
+lightly damped pole) is not continued from: its peaks join the set and the next round restarts from the best."""
+
+
 def _plant_data(P, n_meas: int, n_con: int) -> PlantData:
     p = partition_plant(P, n_meas, n_con)
     D = np.block([[p.D11, p.D12], [p.D21, p.D22]])
@@ -162,6 +167,8 @@ def _run_start(state: _Exchange, kind: str, theta0: np.ndarray, deadline: float)
         dense_values = sigma_max(dense_responses, K, dense_omega, state.n_meas, state.n_con)
         omega, responses = plant_responses(state.systems, refine_frequencies(
             omega, peaks, dense_omega, dense_values, gamma, state.allow_zero))
+        if gamma > _RESTART * best_gamma:
+            theta = best_theta
     else:
         message = f"grid value and exact norm still differ by more than {options.tolerance:g} after " \
                   f"{options.max_rounds} rounds"
