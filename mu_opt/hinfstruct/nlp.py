@@ -187,6 +187,10 @@ class ClosedLoopFunctions:
         self._theta = casadi.SX.sym("theta", n_par)
         self._matrices = casadi.Function("matrices", [self._theta], list(structure.matrices(self._theta)))
 
+    def hessian_cost(self, n_omega: int, n_plants: int) -> int:
+        """Instructions of one Lagrangian Hessian evaluation on ``n_omega`` finite frequencies."""
+        return n_plants * (n_omega * self.point[2].n_instructions() + self.infinite[2].n_instructions())
+
     def closed_loop_matrix(self, plant: PlantData, theta):
         """A_cl(θ) of F_l(P, K(θ)), states [x_P; x_K] (for SX, MX or numeric θ; D22 ≠ 0 handled)."""
         import casadi
@@ -321,6 +325,10 @@ class _StallMonitor:
         return 1 if self.stalled else 0
 
 
+_EXACT_HESSIAN_BUDGET = 2e7
+"""Instructions per Lagrangian Hessian evaluation above which ``hessian="auto"`` takes IPOPT's limited-memory
+approximation (HE4's gain: 3.5·10⁶ per point, 50 points: one exact evaluation ≈ 1–2 s; AC15: 7.5·10⁴ per point)."""
+
 _IDLE_FACTOR = 5
 """Multiple of the patience after which IPOPT is stopped when the best value has not decreased at all."""
 
@@ -394,8 +402,13 @@ def solve_epigraph(functions: ClosedLoopFunctions, plants, omega: np.ndarray, re
         if A_cl.shape[0]:
             guards.append(_stability_guard(A_cl.shape[0]))
             objective = objective + guards[-1](casadi.vec(A_cl))
+    exact = options.hessian == "exact" or (options.hessian == "auto" and functions.hessian_cost(omega.size, len(plants))
+                                           <= _EXACT_HESSIAN_BUDGET)
+    if not exact:
+        derivatives.pop("hess_lag")
     ipopt = {"print_level": 0, "sb": "yes", "max_iter": options.max_iterations, "tol": 1e-8,
-             "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive"}
+             "acceptable_tol": 1e-6, "acceptable_iter": 5, "mu_strategy": "adaptive",
+             "hessian_approximation": "exact" if exact else "limited-memory"}
     ipopt.update(options.ipopt)
     monitor = _StallMonitor(evaluate, n_par, int(g.shape[0]), 0.1 * options.tolerance, _PATIENCE)
     solver = casadi.nlpsol("hinfstruct", "ipopt", {"x": x, "f": objective, "g": g},

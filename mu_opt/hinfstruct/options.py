@@ -44,8 +44,13 @@ class HinfstructOptions:
         Iteration limit of the spectral-abscissa descent that makes a non-stabilizing start stabilizing.
     time_limit : float
         Wall-clock seconds for the whole call; checked between rounds and starts.
+    hessian : {"auto", "exact", "limited-memory"}
+        IPOPT's Lagrangian Hessian: exact second derivatives from CasADi, or its quasi-Newton approximation.
+        ``"auto"`` takes the exact one unless one evaluation would cost more than about 2·10⁷ instructions
+        (the per-point Hessian's size × the number of frequencies): e.g. HE4 with 8 performance channels.
     ipopt : mapping
-        Extra IPOPT options (names without the ``ipopt.`` prefix).
+        Extra IPOPT options (names without the ``ipopt.`` prefix); ``hessian_approximation`` here overrides
+        ``hessian``.
     """
 
     initial: Any = None
@@ -59,6 +64,7 @@ class HinfstructOptions:
     max_iterations: int = 300
     stabilization_iterations: int = 300
     time_limit: float = 600.0
+    hessian: str = "auto"
     ipopt: Any = None
 
     def __post_init__(self):
@@ -84,6 +90,9 @@ class HinfstructOptions:
                 raise OptionsError(f"HinfstructOptions: {name} must be a positive finite number, found {value!r}")
         if self.tolerance >= 0.5:
             raise OptionsError(f"HinfstructOptions: tolerance must be below 0.5, found {self.tolerance}")
+        if self.hessian not in ("auto", "exact", "limited-memory"):
+            raise OptionsError(f"HinfstructOptions: hessian must be 'auto', 'exact' or 'limited-memory', found "
+                               f"{self.hessian!r}")
         ipopt = {} if self.ipopt is None else self.ipopt
         if not isinstance(ipopt, dict) or not all(isinstance(k, str) for k in ipopt):
             raise OptionsError(f"HinfstructOptions: ipopt must be a dict of IPOPT options, found {self.ipopt!r}")
