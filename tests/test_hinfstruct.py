@@ -87,6 +87,27 @@ def test_order_does_not_increase_gamma():
     assert gammas[1] < 0.9 * gammas[0]
 
 
+def test_limited_memory_hessian_reaches_the_same_gain(ac4_gain):
+    """IPOPT's quasi-Newton Hessian (the automatic choice for many channels) finds AC4's exact-Hessian optimum."""
+    P, exact = ac4_gain
+    result = hinfstruct(P, 2, 1, tunable.Gain(1, 2), options=dict(FAST, hessian="limited-memory"))
+    _check_certified(result, P, 2, 1)
+    assert abs(result.gamma - exact.gamma) <= 1e-3 * exact.gamma
+
+
+def test_stall_monitor_keeps_the_best_and_stops():
+    """The IPOPT callback keeps the lowest stabilizing iterate, ignores unstable ones (+∞) and stops after
+    ``patience`` near-best iterations without a relative decrease."""
+    import importlib
+
+    nlp = importlib.import_module("mu_opt.hinfstruct.nlp")
+    values = iter([4.0, 2.0, np.inf, 1.0] + [1.0 + 1e-6 * k for k in range(10)])
+    monitor = nlp._StallMonitor(lambda theta: next(values), 1, 1, 1e-4, 5)
+    stops = [monitor.update(np.array([float(k), 0.0])) for k in range(14)]
+    assert monitor.best_theta[0] == 3.0 and monitor.best == np.log(1.0)
+    assert stops.index(1) == 3 + 5 and monitor.stalled
+
+
 def test_pd_contains_the_static_gain():
     """A PD warm-started at the optimal static gain (Kd = 0) does at least as well on NN2 (SISO)."""
     P, n_meas, n_con = compleib_plant("NN2")
@@ -148,6 +169,8 @@ def test_bad_input_fails_at_once():
         HinfstructOptions(max_rounds=0)
     with pytest.raises(OptionsError, match="tolerance"):
         HinfstructOptions(tolerance=-1.0)
+    with pytest.raises(OptionsError, match="hessian"):
+        HinfstructOptions(hessian="bfgs")
     with pytest.raises(DimensionError, match="options.initial has 3"):
         hinfstruct(P, n_meas, n_con, tunable.Gain(1, 2), options={"initial": [0.0, 0.0, 0.0]})
     with pytest.raises(ModelError, match="at least one plant"):
