@@ -219,17 +219,18 @@ def test_stalled_claim_met_by_its_own_controller_is_caught_by_the_regularized_ri
     """Singular D12 (Riccati assumptions fail), Parrott bound 25 % below γ_opt, and an LMI claim 20 % high that its
     own controller achieves exactly: only the Riccati test of the ε-regularized plant below the claim contradicts
     it (its γ_opt is not below the original's). Reference: the unpatched LMI result on the same plant. Without
-    that test (simulated) the stalled level is reported as SUCCESS."""
+    that test (simulated) the stalled level is reported as SUCCESS. method="lmi": "auto" keeps the regularized
+    Riccati controller itself."""
     P = singular_random_plant()
-    reference = hinfsyn(P, 1, 1)
+    reference = hinfsyn(P, 1, 1, method="lmi")
     stalled_claim_met_exactly(monkeypatch, 1.2)
     with monkeypatch.context() as m:
         m.setattr(synthesis, "regularized_riccati_probe",
                   lambda *args, **kwargs: {"gamma": np.nan, "applicable": False, "feasible": False, "reason": ""})
-        blind = hinfsyn(P, 1, 1)
+        blind = hinfsyn(P, 1, 1, method="lmi")
     assert blind.status is mu_opt.Status.SUCCESS and blind.gamma > 1.1 * reference.gamma
     assert blind.diagnostics["bounds"]["evidence"] == []
-    result = hinfsyn(P, 1, 1)
+    result = hinfsyn(P, 1, 1, method="lmi")
     bounds = result.diagnostics["bounds"]
     assert bounds["lower"] < blind.gamma / 1.2
     assert bounds["regularized_riccati"]["applicable"] and bounds["regularized_riccati"]["feasible"]
@@ -288,6 +289,7 @@ def test_stalled_claim_with_failing_probes_is_inaccurate_by_the_regularized_ricc
 
     monkeypatch.setattr(synthesis, "solve_lmi", failing_probes)
     monkeypatch.setattr(synthesis, "_MAX_FAILED_STREAK", synthesis._MAX_PROBES)
+    monkeypatch.setattr(synthesis, "_retry_lmi", lambda *args, **kwargs: [])   # retries that find nothing better
     with pytest.warns(RuntimeWarning, match="Riccati tests are feasible"):
         result = hinfsyn(P, 1, 1, method="lmi")
     bounds = result.diagnostics["bounds"]

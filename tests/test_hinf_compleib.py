@@ -119,6 +119,10 @@ def test_auto_is_no_worse_than_either_method_where_d12_or_d21_is_singular(name):
     peak = auto.diagnostics["check"].peak_frequency
     omega = np.unique(np.concatenate([np.logspace(-4, 5, 1500), [peak] if np.isfinite(peak) else []]))
     sigma = _sigma_from_parts(P, auto.controller, n_meas, n_con, omega)
-    assert sigma.max() <= auto.gamma * (1 + 1e-3)
+    # an absolute floor of 1e-8 × the open-loop peak: UWV reaches γ ≈ 1e-10 (disturbance decoupled to rounding),
+    # where F_l(P, K)(jω) is a difference of O(1) terms and no evaluation is accurate to 0.1 %
+    floor = 1e-8 * float(np.max([np.linalg.norm(np.atleast_2d(P(1j * w))[:P.noutputs - n_meas, :P.ninputs - n_con],
+                                                2) for w in omega[::50]]))
+    assert sigma.max() <= auto.gamma * (1 + 1e-3) + floor
     if np.isfinite(peak):
-        assert _sigma_from_parts(P, auto.controller, n_meas, n_con, [peak])[0] >= auto.gamma * (1 - 1e-3)
+        assert _sigma_from_parts(P, auto.controller, n_meas, n_con, [peak])[0] >= auto.gamma * (1 - 1e-3) - floor

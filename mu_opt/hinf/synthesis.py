@@ -329,19 +329,18 @@ def _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOpti
     return tried
 
 
-def _auto_regularized_riccati(chosen, bounds, unresolved, shifted, unbalanced, plant, n_meas, n_con, D22,
-                              options: HinfOptions, deadline: float, attempts: list[dict], notes: list[str],
-                              assumptions, lower_bound: float):
-    """``method="auto"`` where the LMI ran alone (Riccati assumptions fail) and left no certified optimum: the
-    ε-regularized Riccati method too, and the lower verified γ of the two is kept (issue 11 item 3). On
-    COMPleib HE1 the LMI stalled at 0.07467 (INACCURATE) where the regularized Riccati controller achieves
-    0.07379. The result stays unresolved unless the kept controller closes the LMI's bracket.
+def _keep_regularized_riccati(early, chosen, bounds, unresolved, options: HinfOptions, attempts: list[dict],
+                              notes: list[str], lower_bound: float):
+    """``method="auto"`` where the Riccati assumptions fail (rank-deficient D12/D21): the ε-regularized Riccati
+    answer ``early`` (run before the LMI, so a slow or failing LMI still leaves a controller) against the LMI's,
+    keeping the lower verified γ (issue 11 item 3). On COMPleib HE1 the LMI stalled at 0.07467 (INACCURATE)
+    where the regularized Riccati controller achieves 0.07379; on HF2D15 the LMI reported SUCCESS at 177984
+    while the Riccati controller achieves 173397, so the LMI's γ_opt claim was no optimum. The result stays
+    unresolved unless the kept controller closes the LMI's bracket.
 
     Returns (riccati attempt, chosen, unresolved, conflict message).
     """
-    attempt, candidate, records, conflict = _riccati_realizations(shifted, unbalanced, plant, n_meas, n_con, D22,
-                                                                  options, deadline, notes, assumptions,
-                                                                  lower_bound)
+    attempt, candidate, records, conflict = early
     attempts.extend(records)
     better = candidate is not None and candidate[2].stable and (
         chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9))
@@ -349,18 +348,26 @@ def _auto_regularized_riccati(chosen, bounds, unresolved, shifted, unbalanced, p
         return attempt, chosen, unresolved, ""
     notes.append(f"auto: the ε-regularized Riccati controller achieves {candidate[2].norm:.6g}"
                  + (f", below the LMI's {chosen[2].norm:.6g}; kept" if chosen is not None else "; kept"))
+    unresolved = _tighten(bounds, unresolved, float(candidate[2].norm), options, lower_bound, notes,
+                          "auto: the Riccati controller")
+    return attempt, candidate, unresolved, conflict
+
+
+def _tighten(bounds, unresolved: bool, achieved: float, options: HinfOptions, lower_bound: float,
+             notes: list[str], label: str, may_close: bool = True) -> bool:
+    """Lower the upper end of the γ_opt bracket to a verified ``achieved`` norm; returns whether the bracket is
+    still open (wider than the backoff or the γ tolerance; always, without ``may_close``)."""
     refinement = bounds.get("refinement")
     lo = refinement["bracket"][0] if refinement else lower_bound
-    hi = float(candidate[2].norm)
     if refinement:
-        refinement["bracket"] = (float(lo), min(float(refinement["bracket"][1]), hi))
-    bounds["upper"] = hi
-    if unresolved and hi <= lo * max(options.backoff, 1 + options.gamma_tolerance):
-        unresolved = False
-        notes.append(f"auto: the bracket [{lo:.6g}, {hi:.6g}] is closed by the Riccati controller")
-    elif unresolved:
-        notes.append(f"auto: γ_opt is still only bracketed in [{lo:.6g}, {hi:.6g}]")
-    return attempt, candidate, unresolved, conflict
+        refinement["bracket"] = (float(lo), min(float(refinement["bracket"][1]), achieved))
+    bounds["upper"] = achieved
+    if unresolved and may_close and achieved <= lo * max(options.backoff, 1 + options.gamma_tolerance):
+        notes.append(f"{label}: the bracket [{lo:.6g}, {achieved:.6g}] is closed")
+        return False
+    if unresolved:
+        notes.append(f"{label}: γ_opt is still only bracketed in [{lo:.6g}, {achieved:.6g}]")
+    return unresolved
 
 
 _MAX_PROBES = 9
@@ -657,6 +664,10 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
     first_lmi = riccati_attempt = None
     riccati_conflict = ""
     lower = gamma_lower_bound(shifted, options.rank_tolerance)
+    early = None
+    if options.method == "auto" and not assumptions.hold:
+        early = _riccati_realizations(shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline, notes,
+                                      assumptions, lower.value)
     for name in order:
         if time.monotonic() > deadline:
             last = _Attempt(name, Status.TIME_LIMIT, message="time limit reached before the method ran")
@@ -701,9 +712,9 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                 break
         if chosen is not None and chosen[2].meets_claim:
             break
-    if first_lmi is not None and first_lmi.status is not Status.TIME_LIMIT and (
-            chosen is None or chosen[0].method == "lmi" and not (
-                chosen[2].meets_claim and chosen[0].status is Status.SUCCESS)):
+    retried = False
+
+    def retry(chosen, first_lmi, last):
         scale = _performance_scale(attempts, first_lmi, lower.value)
         for attempt, candidate in _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
                                              attempts, notes, scale, assumptions, lower.value):
@@ -712,13 +723,34 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
                     chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9)):
                 chosen = candidate
                 first_lmi = attempt
+        return chosen, first_lmi, last
+
+    if first_lmi is not None and first_lmi.status is not Status.TIME_LIMIT and (
+            chosen is None or chosen[0].method == "lmi" and not (
+                chosen[2].meets_claim and chosen[0].status is Status.SUCCESS)):
+        chosen, first_lmi, last = retry(chosen, first_lmi, last)
+        retried = True
     chosen, bounds, unresolved = _cross_check(first_lmi, riccati_attempt, chosen, lower, assumptions, shifted, plant,
                                               n_meas, n_con, D22, options, deadline, attempts, notes)
-    if options.method == "auto" and riccati_attempt is None and time.monotonic() < deadline and (
-            chosen is None or unresolved or chosen[0].status is not Status.SUCCESS):
-        riccati_attempt, chosen, unresolved, riccati_conflict = _auto_regularized_riccati(
-            chosen, bounds, unresolved, shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
-            attempts, notes, assumptions, lower.value)
+    reason = notes[-1] if unresolved and notes else ""
+    if unresolved and not retried and chosen is not None and chosen[0].method == "lmi" \
+            and time.monotonic() < deadline:
+        # the first answer met its own claim, but the probes put γ_opt lower (S&P Example 2.11 in one of ten
+        # coordinate changes under OPENBLAS_CORETYPE=Sandybridge: 1.4204 claimed, feasible at 1.365): the
+        # retries the first answer skipped, now
+        before = chosen
+        chosen, first_lmi, last = retry(chosen, first_lmi, last)
+        if chosen is not before:   # a better controller; the probes' lower end stays unconfirmed (COMPleib NN11:
+            # it would close [0.0241, 0.0243] while the regularized Riccati controller achieves 0.0208)
+            unresolved = _tighten(bounds, unresolved, float(chosen[2].norm), options, lower.value, notes,
+                                  "lmi retry", may_close=False)
+            reason = notes[-1]
+    if early is not None:
+        kept = len(notes)
+        riccati_attempt, chosen, unresolved, riccati_conflict = _keep_regularized_riccati(
+            early, chosen, bounds, unresolved, options, attempts, notes, lower.value)
+        if unresolved and len(notes) > kept:
+            reason = notes[-1]
     tried = {}
     for record in attempts:
         if record.get("stable") and np.isfinite(record.get("achieved", np.inf)):
@@ -738,7 +770,7 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
     status = check.status
     if unresolved and status is Status.SUCCESS:
         status = Status.INACCURATE
-        warnings.warn(f"hinfsyn ({attempt.method}): {notes[-1]}", RuntimeWarning, stacklevel=2)
+        warnings.warn(f"hinfsyn ({attempt.method}): {reason or notes[-1]}", RuntimeWarning, stacklevel=2)
     if riccati_conflict and attempt is riccati_attempt and status is Status.SUCCESS:
         status = Status.INACCURATE
         warnings.warn(f"hinfsyn: {riccati_conflict}", RuntimeWarning, stacklevel=2)
