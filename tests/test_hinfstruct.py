@@ -189,8 +189,8 @@ def test_ac4_full_order_matches_hinfsyn():
     assert result.gamma <= reference * 1.01
 
 
-HE4_GAP = pytest.mark.xfail(strict=True, reason="HE4 (24 gains, r = 8 channels) reached only γ = 79.97 within the "
-                            "default 600 s time limit (benchmarks/results/fixed_order.json); published 22.8 / 22.84")
+HE4_GAP = pytest.mark.xfail(strict=True, reason="HE4 (24 gains, r = 8 channels): every start ends in a local minimum, "
+                            "the best γ = 24.98 in 146 s (benchmarks/results/fixed_order.json); published 22.8 / 22.84")
 
 
 @pytest.mark.slow
