@@ -214,9 +214,12 @@ class MusynOptions:
             _positive(self, "target_mu")
         if self.time_limit is not None:
             _positive(self, "time_limit")
-        for name in ("kstep_method", "dstep_method"):
-            if not isinstance(getattr(self, name), str) or not getattr(self, name):
-                raise OptionsError(f"MusynOptions.{name} must be a non-empty string, found {getattr(self, name)!r}")
+        from .hinf.options import HINF_METHODS
+        from .mu.bounds import MU_METHODS
+
+        for name, allowed in (("kstep_method", HINF_METHODS), ("dstep_method", MU_METHODS)):
+            if getattr(self, name) not in allowed:
+                raise OptionsError(f"MusynOptions.{name} must be one of {allowed}, found {getattr(self, name)!r}")
         for name in ("kstep_solver", "dstep_solver"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, str):

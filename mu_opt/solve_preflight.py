@@ -13,10 +13,9 @@ from __future__ import annotations
 import inspect
 from dataclasses import dataclass
 
-__all__ = ["DSTEP_METHODS", "SolvePlan", "prepare_solve"]
+from .mu.bounds import MU_METHODS as DSTEP_METHODS
 
-DSTEP_METHODS = ("auto", "fast", "lmi")
-"""The ``method`` values of ``mussv`` (docs/mu.md), offered by ``--dstep-method``."""
+__all__ = ["DSTEP_METHODS", "SolvePlan", "prepare_solve"]
 
 
 @dataclass(frozen=True)

@@ -229,3 +229,10 @@ def test_makeweight_beyond_floating_point_is_an_options_error():
     W = mu_opt.makeweight(1e300, 1, 1e-300, order=1)
     assert abs(W(1j)) == pytest.approx(1.0, rel=1e-9)
     assert abs(W(1e12j)) == pytest.approx(1e-12, rel=1e-6)
+
+
+@pytest.mark.parametrize("name, allowed", [("kstep_method", "'lmi', 'riccati'"), ("dstep_method", "'fast', 'lmi'")])
+def test_musyn_methods_are_checked_when_the_options_are_made(name, allowed):
+    """Before, MusynOptions(dstep_method='bogus') was accepted and failed after the first K-step (issue 14)."""
+    with pytest.raises(mu_opt.OptionsError, match=allowed):
+        mu_opt.MusynOptions(**{name: "bogus"})

@@ -29,7 +29,8 @@ __all__ = ["mussv", "FastOptions", "LowerOptions"]
 logger = logging.getLogger(__name__)
 logger.addHandler(logging.NullHandler())
 
-_METHODS = ("auto", "fast", "lmi")
+MU_METHODS = ("auto", "fast", "lmi")
+"""The methods of ``mussv`` (and of ``MusynOptions.dstep_method``)."""
 MUSSV_SETTINGS = ("fast_options", "lower_options", "solver_options")
 """Keywords of ``mussv`` that ``mu_sweep`` and the robustness analyses pass on as given."""
 _SAFE_RANGE = (1e-30, 1e30)
@@ -39,8 +40,8 @@ computed; the bounds were found unaffected by the size of M between about 1e-100
 
 def _check_arguments(method, solver, lower, rng) -> np.random.Generator:
     """Raise ``OptionsError`` for a bad method, solver, lower flag or seed; return the generator."""
-    if method not in _METHODS:
-        raise OptionsError(f"method must be one of {_METHODS}, found {method!r}")
+    if method not in MU_METHODS:
+        raise OptionsError(f"method must be one of {MU_METHODS}, found {method!r}")
     if not isinstance(solver, str):
         raise OptionsError(f"solver must be a cvxpy solver name, found {solver!r}")
     if not isinstance(lower, (bool, np.bool_)):
