@@ -329,6 +329,12 @@ def _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options: HinfOpti
     return tried
 
 
+def _improves(candidate, chosen) -> bool:
+    """Whether ``candidate`` (a ``_verify_attempt`` candidate or None) stabilizes and beats ``chosen``."""
+    return candidate is not None and candidate[2].stable and (
+        chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9))
+
+
 def _keep_regularized_riccati(early, chosen, bounds, unresolved, options: HinfOptions, attempts: list[dict],
                               notes: list[str], lower_bound: float):
     """``method="auto"`` where the Riccati assumptions fail (rank-deficient D12/D21): the ε-regularized Riccati
@@ -342,9 +348,7 @@ def _keep_regularized_riccati(early, chosen, bounds, unresolved, options: HinfOp
     """
     attempt, candidate, records, conflict = early
     attempts.extend(records)
-    better = candidate is not None and candidate[2].stable and (
-        chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9))
-    if not better:
+    if not _improves(candidate, chosen):
         return attempt, chosen, unresolved, ""
     notes.append(f"auto: the ε-regularized Riccati controller achieves {candidate[2].norm:.6g}"
                  + (f", below the LMI's {chosen[2].norm:.6g}; kept" if chosen is not None else "; kept"))
@@ -719,8 +723,7 @@ def hinfsyn(P, n_meas: int, n_con: int, method: str | None = None,
         for attempt, candidate in _retry_lmi(shifted, unbalanced, plant, n_meas, n_con, D22, options, deadline,
                                              attempts, notes, scale, assumptions, lower.value):
             last = attempt
-            if candidate is not None and candidate[2].stable and (
-                    chosen is None or not chosen[2].stable or candidate[2].norm < chosen[2].norm * (1 - 1e-9)):
+            if _improves(candidate, chosen):
                 chosen = candidate
                 first_lmi = attempt
         return chosen, first_lmi, last
